@@ -1,0 +1,3 @@
+from baroinv.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,260 @@
+"""The ``baroinv`` command line: parse, call, write. Every command has ``--help``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from baroreflex.batch import TaskResult, default_jobs, run_batch
+from baroreflex.config import ConfigError, from_mapping, load_toml
+from baroreflex.parameters import Parameters
+from baroreflex.recording import RecordingError, read_recording_csv
+
+EXIT_OK, EXIT_FAILED = 0, 1
+
+
+class CLIError(Exception):
+    """A user-facing error: printed as one line, exit status 1."""
+
+
+# ----------------------------------------------------------------------------- inputs
+
+
+def collect_inputs(inputs: list[str]) -> list[Path]:
+    """Files as given, folders expanded to their ``*.csv`` (sorted, hidden files skipped)."""
+    paths: list[Path] = []
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(f for f in p.glob("*.csv") if not f.name.startswith("."))
+            if not found:
+                raise CLIError(f"{p}: folder holds no .csv recordings")
+            paths += found
+        elif p.exists():
+            paths.append(p)
+        else:
+            raise CLIError(f"{p}: no such file or folder")
+    seen: dict[str, Path] = {}
+    for p in paths:
+        if p.stem in seen and seen[p.stem] != p:
+            raise CLIError(f"{p}: same name as {seen[p.stem]}; outputs would collide")
+        seen[p.stem] = p
+    return paths
+
+
+def load_config(path: str | None) -> dict:
+    return load_toml(path) if path else {}
+
+
+def params_from(config: dict) -> Parameters:
+    try:
+        return Parameters.from_dict(config.get("params", {}))
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"[params]: {err}") from None
+
+
+def method_config(method: str, config: dict):
+    from baroinv.estimators import registry
+
+    _, cls, section = registry()[method]
+    return from_mapping(cls, config.get(section, {}), f"[{section}] ")
+
+
+# ----------------------------------------------------------------------------- simulate
+
+
+def cmd_simulate(args) -> int:
+    from tqdm import tqdm
+
+    from baroreflex.atomic import write_text_atomic
+    from baroreflex.recording import write_recording_csv
+    from baroreflex.synthetic import SyntheticConfig, generate
+
+    config = load_config(args.config)
+    params = params_from(config)
+    try:
+        syn = SyntheticConfig(
+            duration_s=args.duration,
+            fs_hz=args.fs,
+            noise_bpm=args.noise_bpm,
+            beats=args.beats,
+            ectopic_rate=args.ectopic_rate,
+        )
+    except ValueError as err:
+        raise CLIError(str(err)) from None
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    with tqdm(total=args.n, desc="simulate", unit="rec", disable=args.no_progress,
+              bar_format="{l_bar}{bar}| {n:.1f}/{total} [{elapsed}<{remaining}]") as bar:
+        for rec in generate(args.n, args.seed, syn, params, progress=bar.update):
+            write_recording_csv(rec, out / f"{rec.name}.csv")
+            entries.append({"name": rec.name, **rec.metadata})
+    manifest = {
+        "generator": "baroreflex.synthetic",
+        "n": args.n,
+        "seed": args.seed,
+        "settings": syn.to_dict(),
+        "params": params.to_dict(),
+        "recordings": entries,
+    }
+    write_text_atomic(out / "manifest.json", json.dumps(manifest, indent=2) + "\n")
+    print(f"wrote {args.n} recordings and manifest.json to {out}")
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- check
+
+
+def cmd_check(args) -> int:
+    from baroreflex.left_inverse import admissibility_report
+    from baroreflex.preprocess import filter_heart_rate
+
+    config = load_config(args.config)
+    params = params_from(config)
+    cfg = method_config("algebraic", config)
+    failures = []
+    for path in collect_inputs(args.inputs):
+        try:
+            rec = read_recording_csv(path)
+        except RecordingError as err:
+            failures.append(str(err))
+            print(f"{path}: ERROR {err.problem}")
+            continue
+        f = filter_heart_rate(rec, cfg.preprocess)
+        report = admissibility_report(f.t, f.H, f.dH, params, cfg.margins)
+        print(f"{path} ({len(rec)} samples, {rec.duration:.1f} s at {rec.sampling_rate:.3g} Hz, "
+              f"H {rec.H.min():.1f}-{rec.H.max():.1f} bpm)")
+        print("  " + report.summary().replace("\n", "\n  "))
+    if failures:
+        print(f"\n{len(failures)} unreadable recording(s):", file=sys.stderr)
+        for msg in failures:
+            print(f"  {msg}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- solve
+
+
+def solve_task(path, method, outdir, params_dict, config_dict, force, plot) -> TaskResult:
+    """Solve one recording file; picklable, so it runs in worker processes and on Dask."""
+    from baroinv.estimators import registry
+    from baroreflex.estimate import estimate_paths, write_estimate
+
+    path, outdir = Path(path), Path(outdir)
+    name = path.stem
+    _, json_path = estimate_paths(outdir, name)
+    if json_path.exists() and not force:
+        return TaskResult(name, "skipped", "result exists (use --force to redo)")
+    try:
+        rec = read_recording_csv(path)
+    except RecordingError as err:
+        return TaskResult(name, "failed", str(err))
+    fn, cls, section = registry()[method]
+    est = fn(rec, params=Parameters.from_dict(params_dict),
+             config=from_mapping(cls, config_dict, f"[{section}] "))
+    if not est.ok:
+        return TaskResult(name, "failed", f"{path}: {est.message}")
+    write_estimate(est, outdir, name)
+    if plot:
+        from comparisons.figures import plot_reconstruction
+
+        plot_reconstruction(rec, [est], outdir / f"{name}.png", f"{name} ({method})")
+    return TaskResult(name, "done", est.message,
+                      {"seconds": est.seconds, "status": est.status, "metrics": est.metrics})
+
+
+def cmd_solve(args) -> int:
+    from baroinv.estimators import registry
+
+    config = load_config(args.config)
+    params = params_from(config)
+    section = registry()[args.method][2]
+    method_config(args.method, config)  # validate before starting any work
+    paths = collect_inputs(args.inputs)
+    tasks = [
+        (p.stem, (str(p), args.method, args.out, params.to_dict(), config.get(section, {}),
+                  args.force, args.plot))
+        for p in paths
+    ]
+    summary = run_batch(solve_task, tasks, jobs=args.jobs, progress=not args.no_progress,
+                        desc=f"solve ({args.method})")
+    if len(tasks) == 1 and summary.failures:
+        raise CLIError(summary.failures[0].message)
+    print(summary.text())
+    print(f"results in {args.out}")
+    return EXIT_FAILED if summary.failures else EXIT_OK
+
+
+# ----------------------------------------------------------------------------- parser
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from baroinv.estimators import method_names
+
+    ap = argparse.ArgumentParser(
+        prog="baroinv",
+        description="Reconstruct arterial pressure P(t) and the baroreflex set-point "
+        "P_sp(t) from a heart-rate recording.",
+    )
+    sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("simulate", help="write the synthetic dataset (paper VIII.C)",
+                       description="Simulate recordings driven by random P_sp envelopes and "
+                       "write one CSV (t,H,P,Psp) per recording plus manifest.json.")
+    p.add_argument("--n", type=int, default=500, help="number of recordings (paper: 500)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--duration", type=float, default=1000.0, help="seconds (default 1000)")
+    p.add_argument("--fs", type=float, default=10.0, help="output rate in Hz (default 10)")
+    p.add_argument("--noise-bpm", type=float, default=0.0, help="white noise on H, bpm")
+    p.add_argument("--beats", action="store_true",
+                   help="form H from beat times (sample-and-hold of 60/RR)")
+    p.add_argument("--ectopic-rate", type=float, default=0.0,
+                   help="fraction of beats with a 15-30 bpm ectopic spike")
+    p.add_argument("--config", help="TOML file with a [params] table")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("check", help="print the left-invertibility report of recordings",
+                       description="For each recording: fractions of samples violating C_LI "
+                       "and A_stab, the longest violating run, and the reachable H band.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--config", help="TOML file ([params], [algebraic.preprocess], "
+                   "[algebraic.margins])")
+    p.set_defaults(func=cmd_check)
+
+    p = sub.add_parser("solve", help="reconstruct P and P_sp for recordings",
+                       description="Write <name>.csv (t,H,P,Psp,s,Y,D,flags) and <name>.json "
+                       "(diagnostics, metrics) for every input recording.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--method", choices=method_names(), default="algebraic")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--config", help="TOML file ([params] and a table named after the method)")
+    p.add_argument("--jobs", type=int, default=default_jobs(),
+                   help="parallel processes (default: all cores)")
+    p.add_argument("--force", action="store_true", help="redo recordings that have results")
+    p.add_argument("--plot", action="store_true", help="also write <name>.png")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_solve)
+    return ap
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except (CLIError, RecordingError, ConfigError) as err:
+        print(f"baroinv: error: {err}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("baroinv: interrupted; finished results are kept", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

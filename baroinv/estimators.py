@@ -1,0 +1,19 @@
+"""The estimators behind ``baroinv solve --method``: one call shape for all of them.
+
+Each entry maps a method name to ``(estimate_fn, config_class, config_section)`` where
+``estimate_fn(recording, params=..., config=...) -> Estimate``.
+"""
+
+from __future__ import annotations
+
+from baroreflex import algebraic_inverse
+
+
+def registry() -> dict:
+    return {
+        "algebraic": (algebraic_inverse.estimate, algebraic_inverse.AlgebraicConfig, "algebraic"),
+    }
+
+
+def method_names() -> list[str]:
+    return list(registry())

@@ -1,0 +1,147 @@
+"""The algebraic left-inverse estimator (paper section IV), the fastest estimator.
+
+    filtered H, dH/dt  ->  Y = dH/dt - delta_H (H0 - H)
+                       ->  s = admissible root of Q(s, Y) = 0
+                       ->  integrate dP/dt = -a(s) P + b H
+                       ->  P_sp = P - logit(s) / alpha_sp
+
+P(0) is the steady state of the pressure equation at the first sample, P(0) = b H(0) / a(s(0)).
+An error in P(0) decays like exp(-a t) with 1/a < 2 s, which the metrics' 20 s trim covers.
+
+The pressure ODE is linear in P and integrated with the trapezoidal rule in closed form
+(second order, A-stable), H and s taken at the samples.
+
+Samples where Y leaves [-V_H, beta_H] (no root in (0, 1)) or s leaves A_stab are flagged in
+``Estimate.flags``; to keep logit(s) finite, s is held inside [eps_sat, 1 - eps_sat] there.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from baroreflex.estimate import (
+    FLAG_DESPIKED,
+    FLAG_OUTSIDE_A_STAB,
+    FLAG_OUTSIDE_CLI,
+    STATUS_FLAGGED,
+    STATUS_SUCCESS,
+    Estimate,
+)
+from baroreflex.left_inverse import (
+    D,
+    Margins,
+    Y_of,
+    admissibility_of,
+    admissible_root,
+    in_A_stab,
+    in_CLI,
+)
+from baroreflex.metrics import MetricsConfig, score_estimate
+from baroreflex.model import logit, pressure_decay_rate
+from baroreflex.parameters import Parameters
+from baroreflex.preprocess import PreprocessConfig, filter_heart_rate
+from baroreflex.recording import Recording
+from baroreflex.units import hz_to_bpm
+
+METHOD = "algebraic"
+#: s is never closer than this to 0 or 1, whatever eps_sat, so logit(s) stays finite.
+S_FLOOR = 1e-9
+
+
+@dataclass(frozen=True)
+class AlgebraicConfig:
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    margins: Margins = field(default_factory=Margins)
+    metrics: MetricsConfig = field(default_factory=MetricsConfig)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def integrate_pressure(t, s, H, p: Parameters, P0: float | None = None) -> np.ndarray:
+    """Solve dP/dt = -a(s) P + b H on the samples ``t`` [s] (H in s^-1) -> P [mmHg]."""
+    a = pressure_decay_rate(s, p)
+    forcing = p.b * H
+    P = np.empty_like(H)
+    P[0] = forcing[0] / a[0] if P0 is None else P0
+    half_dt = 0.5 * np.diff(t)
+    # P[k+1] (1 + h a[k+1]) = P[k] (1 - h a[k]) + h (f[k] + f[k+1]),  h = dt/2
+    gain = (1.0 - half_dt * a[:-1]) / (1.0 + half_dt * a[1:])
+    drive = half_dt * (forcing[:-1] + forcing[1:]) / (1.0 + half_dt * a[1:])
+    for k in range(H.size - 1):
+        P[k + 1] = gain[k] * P[k] + drive[k]
+    return P
+
+
+def invert(t, H, dH, p: Parameters, margins: Margins) -> dict:
+    """The left-inverse on arrays: H [s^-1], dH/dt [s^-2] -> s, Y, D, P, Psp and masks."""
+    Y = Y_of(H, dH, p)
+    s_raw = admissible_root(Y, p)
+    cli = in_CLI(s_raw, Y, p)
+    stab = in_A_stab(s_raw, Y, p, margins)
+    floor = max(margins.eps_sat, S_FLOOR)
+    s = np.clip(s_raw, floor, 1.0 - floor)
+    P = integrate_pressure(t, s, H, p)
+    return {
+        "Y": Y,
+        "s": s,
+        "s_raw": s_raw,
+        "D": D(s, Y, p),
+        "P": P,
+        "Psp": P - logit(s) / p.alpha_sp,
+        "in_CLI": cli,
+        "in_A_stab": stab,
+    }
+
+
+def estimate(
+    recording: Recording, params: Parameters | None = None, config: AlgebraicConfig | None = None
+) -> Estimate:
+    """Reconstruct P and P_sp of ``recording`` with the algebraic left-inverse."""
+    p = params or Parameters()
+    cfg = config or AlgebraicConfig()
+    start = time.perf_counter()
+    f = filter_heart_rate(recording, cfg.preprocess)
+    r = invert(f.t, f.H, f.dH, p, cfg.margins)
+    flags = (
+        np.where(r["in_CLI"], 0, FLAG_OUTSIDE_CLI)
+        | np.where(r["in_A_stab"], 0, FLAG_OUTSIDE_A_STAB)
+        | np.where(f.despiked, FLAG_DESPIKED, 0)
+    )
+    seconds = time.perf_counter() - start
+    report = admissibility_of(f.t, f.H, r["Y"], r["s_raw"], p, cfg.margins)
+    n_out = int(np.sum(~r["in_A_stab"]))
+    if n_out:
+        status = STATUS_FLAGGED
+        message = (
+            f"{n_out} of {f.t.size} samples ({100 * n_out / f.t.size:.1f} %) outside A_stab "
+            f"(longest run {report.longest_violation_s:.1f} s at "
+            f"t = {report.longest_violation_start_s:.1f} s); s held in "
+            f"[{cfg.margins.eps_sat:g}, {1 - cfg.margins.eps_sat:g}] there and flagged"
+        )
+    else:
+        status, message = STATUS_SUCCESS, "all samples inside A_stab"
+    est = Estimate(
+        t=f.t,
+        H=hz_to_bpm(f.H),
+        P=r["P"],
+        Psp=r["Psp"],
+        s=r["s"],
+        Y=r["Y"],
+        D=r["D"],
+        flags=flags.astype(int),
+        method=METHOD,
+        status=status,
+        message=message,
+        seconds=seconds,
+        iterations=None,
+        admissibility=report.to_dict(),
+        config=cfg.to_dict(),
+        params=p.to_dict(),
+        extra={"despiked_samples": int(f.despiked.sum()), "resampled": f.resampled},
+    )
+    est.metrics = score_estimate(recording, est, cfg.metrics)
+    return est

@@ -1,0 +1,128 @@
+"""Preprocessing shared by every estimator: uniform grid, despiking, smoothing, derivatives.
+
+    1. resample onto a uniform grid (linear interpolation) when the input is not uniform;
+    2. despike with a Hampel filter: a sample further than ``hampel_sigmas`` robust standard
+       deviations (1.4826 MAD) from the running median over ``hampel_window_s`` is replaced
+       by that median. Real heart-rate series carry isolated ectopic / artefact spikes;
+    3. smooth and differentiate with a Savitzky-Golay filter (local polynomial of order
+       ``savgol_order`` over ``savgol_window_s``), giving H, dH/dt and d2H/dt2.
+
+Defaults were chosen by the sweep in ``comparisons/bench_preprocess.py`` (see README).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+from scipy.signal import savgol_filter
+
+from baroreflex.recording import Recording
+from baroreflex.units import bpm_to_hz
+
+UNIFORM_RTOL = 1e-3
+
+
+@dataclass(frozen=True)
+class PreprocessConfig:
+    """Preprocessing settings; windows in seconds, converted to odd sample counts."""
+
+    fs_hz: float | None = None  # resample to this rate; None keeps the median native rate
+    despike: bool = True
+    hampel_window_s: float = 4.0
+    hampel_sigmas: float = 3.0
+    savgol_window_s: float = 12.0
+    savgol_order: int = 3
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass
+class FilteredHeartRate:
+    """Preprocessed heart rate on a uniform grid, in model units.
+
+    t [s]; H_measured [bpm] (resampled, not despiked); H [s^-1], dH [s^-2], d2H [s^-3]
+    smoothed; ``despiked`` marks samples the Hampel filter replaced.
+    """
+
+    t: np.ndarray
+    H_measured: np.ndarray
+    H: np.ndarray
+    dH: np.ndarray
+    d2H: np.ndarray
+    despiked: np.ndarray
+    resampled: bool
+
+    @property
+    def dt(self) -> float:
+        return float(self.t[1] - self.t[0])
+
+
+def odd_window(seconds: float, dt: float, minimum: int) -> int:
+    """Odd number of samples covering ``seconds`` at step ``dt`` (at least ``minimum``)."""
+    n = max(minimum, int(round(seconds / dt)))
+    return n if n % 2 else n + 1
+
+
+def is_uniform(t: np.ndarray) -> bool:
+    dt = np.diff(t)
+    return bool(np.all(np.abs(dt - np.median(dt)) <= UNIFORM_RTOL * np.median(dt)))
+
+
+def resample_uniform(rec: Recording, fs_hz: float | None = None) -> tuple[Recording, bool]:
+    """``rec`` on a uniform grid at ``fs_hz`` (native median rate when None).
+
+    Returns the recording and whether it was actually resampled.
+    """
+    fs = fs_hz or rec.sampling_rate
+    if is_uniform(rec.t) and abs(fs - rec.sampling_rate) <= UNIFORM_RTOL * fs:
+        return rec, False
+    t = rec.t[0] + np.arange(0.0, rec.duration + 0.5 / fs, 1.0 / fs)
+    t = t[t <= rec.t[-1] + 1e-9]
+
+    def on_grid(x):
+        return None if x is None else np.interp(t, rec.t, x)
+
+    meta = {**rec.metadata, "resampled_from_hz": rec.sampling_rate, "resampled_to_hz": fs}
+    out = Recording(t, on_grid(rec.H), on_grid(rec.P), on_grid(rec.Psp), rec.name, meta)
+    return out, True
+
+
+def hampel(x: np.ndarray, window: int, sigmas: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hampel filter with an odd ``window`` (samples). Returns (filtered, replaced mask)."""
+    half = window // 2
+    padded = np.pad(x, half, mode="reflect")
+    windows = sliding_window_view(padded, window)
+    median = np.median(windows, axis=1)
+    mad = 1.4826 * np.median(np.abs(windows - median[:, None]), axis=1)
+    # A flat window (beat-quantised data) has MAD 0; never flag on a zero scale alone.
+    scale = np.maximum(mad, 1e-9 + 1e-6 * np.abs(median))
+    replaced = np.abs(x - median) > sigmas * scale
+    return np.where(replaced, median, x), replaced
+
+
+def filter_heart_rate(rec: Recording, cfg: PreprocessConfig | None = None) -> FilteredHeartRate:
+    """Resample, despike, smooth and differentiate the heart rate of ``rec``."""
+    cfg = cfg or PreprocessConfig()
+    rec, resampled = resample_uniform(rec, cfg.fs_hz)
+    dt = float(rec.t[1] - rec.t[0])
+    H_bpm = rec.H
+    despiked = np.zeros(H_bpm.size, dtype=bool)
+    if cfg.despike:
+        window = odd_window(cfg.hampel_window_s, dt, 3)
+        if window < H_bpm.size:
+            H_bpm, despiked = hampel(H_bpm, window, cfg.hampel_sigmas)
+    window = odd_window(cfg.savgol_window_s, dt, cfg.savgol_order + 2)
+    window = min(window, _largest_odd(H_bpm.size))
+    order = min(cfg.savgol_order, window - 1)
+    h = bpm_to_hz(H_bpm)
+    H, dH, d2H = (
+        savgol_filter(h, window, order, deriv=k, delta=dt, mode="interp") for k in (0, 1, 2)
+    )
+    return FilteredHeartRate(rec.t, rec.H, H, dH, d2H, despiked, resampled)
+
+
+def _largest_odd(n: int) -> int:
+    return n if n % 2 else n - 1

@@ -1,0 +1,187 @@
+"""Recordings: the in-memory type, the CSV contract, and validation.
+
+CSV contract (UTF-8, header row): ``t`` seconds, strictly increasing; ``H`` bpm; optional
+ground truth / references ``P`` mmHg and ``Psp`` mmHg. Extra columns are ignored.
+Every problem raises :class:`RecordingError` with a one-line message that names the file,
+the row (file line number, header = row 1) and what is wrong.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from baroreflex.atomic import atomic_path
+
+MIN_SAMPLES = 10
+#: Heart rates outside this range cannot be bpm of a living human.
+PLAUSIBLE_BPM = (5.0, 300.0)
+OPTIONAL_COLUMNS = ("P", "Psp")
+
+
+class RecordingError(ValueError):
+    """Bad recording input. ``str(err)`` is one line: ``<file>: row <n>: <problem>``."""
+
+    def __init__(self, source: str, problem: str, row: int | None = None):
+        self.source, self.problem, self.row = str(source), problem, row
+        where = f"{self.source}: row {row}: " if row is not None else f"{self.source}: "
+        super().__init__(where + problem)
+
+
+@dataclass
+class Recording:
+    """One heart-rate recording.
+
+    Attributes:
+        t: sample times [s], strictly increasing.
+        H: heart rate [bpm].
+        P: mean arterial pressure [mmHg] when known (ground truth or a measured reference).
+        Psp: baroreflex set-point [mmHg] when known (simulated data only).
+        name: identifier used for output file names.
+        metadata: free-form provenance (source file, generator settings, ...).
+    """
+
+    t: np.ndarray
+    H: np.ndarray
+    P: np.ndarray | None = None
+    Psp: np.ndarray | None = None
+    name: str = "recording"
+    metadata: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.t = np.asarray(self.t, dtype=float)
+        self.H = np.asarray(self.H, dtype=float)
+        for col in OPTIONAL_COLUMNS:
+            value = getattr(self, col)
+            if value is not None:
+                setattr(self, col, np.asarray(value, dtype=float))
+        validate(self)
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    @property
+    def duration(self) -> float:
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def sampling_rate(self) -> float:
+        """Median sampling rate [Hz]."""
+        return float(1.0 / np.median(np.diff(self.t)))
+
+    def slice(self, start: int, stop: int, name: str | None = None) -> Recording:
+        """Samples ``start:stop`` as a new recording (times kept as they are)."""
+        pick = slice(start, stop)
+        return Recording(
+            self.t[pick],
+            self.H[pick],
+            None if self.P is None else self.P[pick],
+            None if self.Psp is None else self.Psp[pick],
+            name or self.name,
+            dict(self.metadata),
+        )
+
+
+def validate(rec: Recording) -> None:
+    """Raise :class:`RecordingError` unless ``rec`` satisfies the recording contract."""
+    src = rec.metadata.get("source", rec.name)
+    n = rec.t.size
+    if rec.t.ndim != 1 or rec.H.shape != rec.t.shape:
+        raise RecordingError(src, "t and H must be 1-D arrays of equal length")
+    for col in OPTIONAL_COLUMNS:
+        value = getattr(rec, col)
+        if value is not None and value.shape != rec.t.shape:
+            raise RecordingError(src, f"column {col} has {value.size} values, t has {n}")
+    if n < MIN_SAMPLES:
+        raise RecordingError(src, f"too few samples ({n}); at least {MIN_SAMPLES} are needed")
+    for col in ("t", "H", *OPTIONAL_COLUMNS):
+        value = getattr(rec, col)
+        if value is not None and not np.all(np.isfinite(value)):
+            k = int(np.flatnonzero(~np.isfinite(value))[0])
+            raise RecordingError(src, f"column {col} is {value[k]} (not a finite number)", k + 2)
+    dt = np.diff(rec.t)
+    if np.any(dt <= 0):
+        k = int(np.flatnonzero(dt <= 0)[0]) + 1
+        what = "duplicate" if dt[k - 1] == 0 else "decreasing"
+        raise RecordingError(
+            src,
+            f"{what} time t={rec.t[k]:g} after t={rec.t[k - 1]:g} (t must be strictly increasing)",
+            k + 2,
+        )
+    lo, hi = PLAUSIBLE_BPM
+    if np.all(rec.H < lo):
+        raise RecordingError(
+            src, f"every H value is below {lo:g}: H looks like Hz or beats/s, but must be bpm"
+        )
+    bad = (rec.H < lo) | (rec.H > hi)
+    if np.any(bad):
+        k = int(np.flatnonzero(bad)[0])
+        raise RecordingError(
+            src, f"H={rec.H[k]:g} bpm is outside the plausible range {lo:g}-{hi:g} bpm", k + 2
+        )
+
+
+def _parse_number(text: str, source, row: int, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        shown = text if text.strip() else "an empty field"
+        raise RecordingError(source, f"column {column}: {shown!r} is not a number", row) from None
+    if not math.isfinite(value):
+        problem = f"column {column} is {text.strip()} (not a finite number)"
+        raise RecordingError(source, problem, row)
+    return value
+
+
+def read_recording_csv(path: str | os.PathLike, name: str | None = None) -> Recording:
+    """Read and validate a recording CSV (contract in the module docstring)."""
+    path = Path(path)
+    try:
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            rows = list(csv.reader(fh))
+    except FileNotFoundError:
+        raise RecordingError(path, "file not found") from None
+    except UnicodeDecodeError:
+        raise RecordingError(path, "not a UTF-8 text file") from None
+    except OSError as err:
+        raise RecordingError(path, f"cannot read ({err.strerror})") from None
+    rows = [r for r in rows if any(cell.strip() for cell in r)]
+    if not rows:
+        raise RecordingError(path, "file is empty")
+    header = [h.strip() for h in rows[0]]
+    for required in ("t", "H"):
+        if required not in header:
+            raise RecordingError(
+                path, f"missing required column '{required}' (header: {','.join(header)})", 1
+            )
+    cols = {c: header.index(c) for c in ("t", "H", *OPTIONAL_COLUMNS) if c in header}
+    values = {c: np.empty(len(rows) - 1) for c in cols}
+    for i, row in enumerate(rows[1:]):
+        line = i + 2
+        if len(row) < len(header):
+            raise RecordingError(
+                path, f"has {len(row)} fields, the header has {len(header)}", line
+            )
+        for c, j in cols.items():
+            values[c][i] = _parse_number(row[j], path, line, c)
+    return Recording(
+        values["t"],
+        values["H"],
+        values.get("P"),
+        values.get("Psp"),
+        name=name or path.stem,
+        metadata={"source": str(path)},
+    )
+
+
+def write_recording_csv(rec: Recording, path: str | os.PathLike) -> None:
+    """Write ``rec`` as a recording CSV, atomically."""
+    cols = ["t", "H"] + [c for c in OPTIONAL_COLUMNS if getattr(rec, c) is not None]
+    data = np.column_stack([getattr(rec, c) for c in cols])
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")

@@ -1,0 +1,1 @@
+"""Baselines, benchmarks, studies, figures and reports comparing the estimators."""

@@ -1,0 +1,61 @@
+import numpy as np
+import pytest
+
+from baroreflex.recording import Recording, RecordingError, read_recording_csv, write_recording_csv
+
+GOOD_ROWS = "\n".join(f"{0.2 * i:.1f},{80 + i % 3}" for i in range(20))
+
+
+def write(tmp_path, text, name="rec.csv"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.4,nan"), r"row 4: column H is nan"),
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.1,82"), r"row 4: decreasing time"),
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.2,82"), r"row 4: duplicate time"),
+        ("t,P\n" + GOOD_ROWS, r"row 1: missing required column 'H'"),
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.4,abc"), r"row 4: column H: 'abc' is not"),
+        ("", r"file is empty"),
+        ("t,H\n" + "\n".join(f"{0.2 * i:.1f},1.3" for i in range(20)), r"looks like Hz"),
+        ("t,H\n0,80\n0.2,81\n", r"too few samples"),
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.4,"), r"row 4: column H: 'an empty field'"),
+        ("t,H\n" + GOOD_ROWS.replace("0.4,82", "0.4,820"), r"row 4: H=820 bpm is outside"),
+    ],
+    ids=["nan", "non-monotonic", "duplicate", "missing-H", "text", "empty", "hz", "short",
+         "blank-field", "implausible"],
+)
+def test_bad_input_gives_one_line_error_naming_file_and_row(tmp_path, text, expected):
+    path = write(tmp_path, text)
+    with pytest.raises(RecordingError, match=expected) as info:
+        read_recording_csv(path)
+    message = str(info.value)
+    assert message.startswith(str(path)) and "\n" not in message
+
+
+def test_round_trip_and_extra_columns_ignored(tmp_path):
+    path = write(tmp_path, "t,H,extra,P\n" + "\n".join(
+        f"{0.2 * i:.1f},{80 + i % 3},x,{90 + i}" for i in range(20)))
+    rec = read_recording_csv(path)
+    assert rec.name == "rec" and rec.P is not None and rec.Psp is None
+    out = tmp_path / "out.csv"
+    write_recording_csv(rec, out)
+    again = read_recording_csv(out)
+    np.testing.assert_array_equal(again.t, rec.t)
+    np.testing.assert_array_equal(again.H, rec.H)
+    np.testing.assert_array_equal(again.P, rec.P)
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_missing_file():
+    with pytest.raises(RecordingError, match="file not found"):
+        read_recording_csv("/nonexistent/x.csv")
+
+
+def test_constructor_validates_too():
+    with pytest.raises(RecordingError, match="strictly increasing"):
+        Recording(np.r_[0.0, 1.0, 1.0] .repeat(4), np.full(12, 70.0))

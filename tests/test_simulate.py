@@ -1,0 +1,65 @@
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from baroreflex.model import equilibrium, rates
+from baroreflex.simulate import simulate
+from baroreflex.synthetic import SyntheticConfig, draw_envelope, envelope
+
+
+def _reference(t, u, params, t_eval):
+    x0 = equilibrium(u[0], params)
+
+    def f(tt, x):
+        return rates(x[0], x[1], np.interp(tt, t, u), params)
+
+    return solve_ivp(f, (t[0], t[-1]), x0, method="DOP853", rtol=1e-12, atol=1e-12,
+                     t_eval=t_eval, max_step=t[1] - t[0])
+
+
+def test_rk4_matches_tight_solve_ivp(params):
+    desc = draw_envelope(np.random.default_rng(3), SyntheticConfig(duration_s=100))
+    t = np.arange(0.0, 100.0 + 1e-9, 0.005)
+    u = envelope(t, desc)
+    traj = simulate(t, u, params, keep_every=20)
+    ref = _reference(t, u, params, traj.t)
+    err_H = np.max(np.abs(ref.y[0] - traj.H) / ref.y[0])
+    err_P = np.max(np.abs(ref.y[1] - traj.P) / ref.y[1])
+    print(f"max relative error vs DOP853(rtol 1e-12): H {err_H:.2e}, P {err_P:.2e}")
+    assert err_H < 1e-9 and err_P < 1e-9
+
+
+def test_rk4_converges_with_order_four(params):
+    """Halving the step divides the error by ~16 (input linear between the coarse samples)."""
+    T = 40.0
+    t_ref = np.arange(0.0, T + 1e-9, 0.0025)
+    u_ref = 95.0 + 20.0 * np.sin(2 * np.pi * t_ref / 10.0)
+    ref = simulate(t_ref, u_ref, params)
+    errors = []
+    for dt in (0.4, 0.2, 0.1):
+        t = np.arange(0.0, T + 1e-9, dt)
+        # a smooth analytic input: the midpoint interpolation error is O(dt^2), so compare
+        # against the reference driven by the same piecewise-linear input
+        u = 95.0 + 20.0 * np.sin(2 * np.pi * t / 10.0)
+        fine = simulate(t_ref, np.interp(t_ref, t, u), params)
+        coarse = simulate(t, u, params)
+        errors.append(np.max(np.abs(coarse.H - fine.H[:: round(dt / 0.0025)])))
+    orders = np.log2(np.array(errors[:-1]) / np.array(errors[1:]))
+    print("RK4 errors", errors, "observed orders", orders)
+    assert ref.H.size == t_ref.size
+    assert np.all(orders > 3.5)
+
+
+def test_batch_equals_single(params):
+    t = np.arange(0.0, 20.0 + 1e-9, 0.01)
+    U = np.stack([90 + 10 * np.sin(t / 3), 100 + 5 * np.cos(t / 2)])
+    batch = simulate(t, U, params)
+    single = simulate(t, U[1], params)
+    np.testing.assert_array_equal(batch.H[1], single.H)
+    np.testing.assert_array_equal(batch.P[1], single.P)
+
+
+def test_constant_input_stays_at_equilibrium(params):
+    t = np.arange(0.0, 30.0, 0.05)
+    traj = simulate(t, np.full(t.size, 110.0), params)
+    H, P = equilibrium(110.0, params)
+    assert np.max(np.abs(traj.H - H)) < 1e-10 and np.max(np.abs(traj.P - P)) < 1e-8
