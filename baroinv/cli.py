@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from dataclasses import fields
 from pathlib import Path
 
 from baroreflex.batch import TaskResult, default_jobs, run_batch
@@ -141,6 +142,10 @@ def cmd_check(args) -> int:
 
 def solve_task(path, method, outdir, params_dict, config_dict, force, plot) -> TaskResult:
     """Solve one recording file; picklable, so it runs in worker processes and on Dask."""
+    return _solve_file(path, method, outdir, params_dict, config_dict, force, plot)
+
+
+def _solve_file(path, method, outdir, params_dict, config_dict, force, plot) -> TaskResult:
     from baroinv.estimators import registry
     from baroreflex.estimate import estimate_paths, write_estimate
 
@@ -173,15 +178,21 @@ def cmd_solve(args) -> int:
     config = load_config(args.config)
     params = params_from(config)
     section = registry()[args.method][2]
-    method_config(args.method, config)  # validate before starting any work
+    method_table = dict(config.get(section, {}))
+    if args.verbose:
+        if "verbose" not in {f.name for f in fields(registry()[args.method][1])}:
+            raise CLIError(f"--verbose: method {args.method} has no solver log")
+        method_table["verbose"] = True
+    method_config(args.method, {section: method_table})  # validate before any work starts
     paths = collect_inputs(args.inputs)
     tasks = [
-        (p.stem, (str(p), args.method, args.out, params.to_dict(), config.get(section, {}),
+        (p.stem, (str(p), args.method, args.out, params.to_dict(), method_table,
                   args.force, args.plot))
         for p in paths
     ]
-    summary = run_batch(solve_task, tasks, jobs=args.jobs, progress=not args.no_progress,
-                        desc=f"solve ({args.method})")
+    jobs = 1 if args.verbose else args.jobs  # interleaved solver logs would be unreadable
+    summary = run_batch(solve_task, tasks, jobs=jobs, scheduler=args.dask_scheduler,
+                        progress=not args.no_progress, desc=f"solve ({args.method})")
     if len(tasks) == 1 and summary.failures:
         raise CLIError(summary.failures[0].message)
     print(summary.text())
@@ -238,6 +249,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="parallel processes (default: all cores)")
     p.add_argument("--force", action="store_true", help="redo recordings that have results")
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
+    p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")
+    p.add_argument("--dask-scheduler", metavar="ADDRESS",
+                   help="run the batch on a dask.distributed cluster (e.g. tcp://host:8786)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_solve)
     return ap

@@ -79,6 +79,25 @@ def D_range_on_curve(p: Parameters, eps_sat: float = 0.0) -> tuple[float, float]
     return float(d.min()), float(d.max())
 
 
+def admissible_s_interval(p: Parameters, eps_sat: float, eps_deg: float,
+                          n_grid: int = 20001) -> tuple[float, float] | None:
+    """The set of s on the model's curve Y = Y(s) that satisfies A_stab, as an interval.
+
+    On model trajectories Y = Y_of_s(s), so -V_H <= Y <= beta_H holds for every s in [0, 1]
+    and A_stab reduces to s in [eps_sat, 1 - eps_sat] with D(s, Y(s)) >= eps_deg. Returns
+    (s_lo, s_hi), or None when that set is empty. Raises if it is not one interval (the
+    bounds could then not express it).
+    """
+    s = np.linspace(eps_sat, 1.0 - eps_sat, n_grid)
+    ok = np.abs(D(s, Y_of_s(s, p), p)) >= eps_deg
+    if not ok.any():
+        return None
+    idx = np.flatnonzero(ok)
+    if idx[-1] - idx[0] + 1 != idx.size:
+        raise ValueError("the admissible s set is not an interval for these parameters")
+    return float(s[idx[0]]), float(s[idx[-1]])
+
+
 @dataclass(frozen=True)
 class Margins:
     """Margins of the admissible set A_stab: s in [eps_sat, 1-eps_sat], |D| >= eps_deg."""

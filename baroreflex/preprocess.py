@@ -2,8 +2,10 @@
 
     1. resample onto a uniform grid (linear interpolation) when the input is not uniform;
     2. despike with a Hampel filter: a sample further than ``hampel_sigmas`` robust standard
-       deviations (1.4826 MAD) from the running median over ``hampel_window_s`` is replaced
-       by that median. Real heart-rate series carry isolated ectopic / artefact spikes;
+       deviations (1.4826 MAD), and at least ``hampel_min_bpm``, from the running median over
+       ``hampel_window_s`` is replaced by that median. Real heart-rate series carry isolated
+       ectopic / artefact spikes (15-30 bpm); the floor keeps clean or beat-quantised data,
+       whose MAD is near 0, from being "despiked" at every transition;
     3. smooth and differentiate with a Savitzky-Golay filter (local polynomial of order
        ``savgol_order`` over ``savgol_window_s``), giving H, dH/dt and d2H/dt2.
 
@@ -32,6 +34,7 @@ class PreprocessConfig:
     despike: bool = True
     hampel_window_s: float = 4.0
     hampel_sigmas: float = 3.0
+    hampel_min_bpm: float = 5.0
     savgol_window_s: float = 12.0
     savgol_order: int = 3
 
@@ -43,12 +46,14 @@ class PreprocessConfig:
 class FilteredHeartRate:
     """Preprocessed heart rate on a uniform grid, in model units.
 
-    t [s]; H_measured [bpm] (resampled, not despiked); H [s^-1], dH [s^-2], d2H [s^-3]
-    smoothed; ``despiked`` marks samples the Hampel filter replaced.
+    t [s]; H_measured [bpm] (resampled, not despiked); H_despiked [bpm] (resampled and
+    despiked, not smoothed); H [s^-1], dH [s^-2], d2H [s^-3] smoothed; ``despiked`` marks
+    samples the Hampel filter replaced.
     """
 
     t: np.ndarray
     H_measured: np.ndarray
+    H_despiked: np.ndarray
     H: np.ndarray
     dH: np.ndarray
     d2H: np.ndarray
@@ -90,16 +95,21 @@ def resample_uniform(rec: Recording, fs_hz: float | None = None) -> tuple[Record
     return out, True
 
 
-def hampel(x: np.ndarray, window: int, sigmas: float) -> tuple[np.ndarray, np.ndarray]:
-    """Hampel filter with an odd ``window`` (samples). Returns (filtered, replaced mask)."""
+def hampel(
+    x: np.ndarray, window: int, sigmas: float, min_deviation: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hampel filter with an odd ``window`` (samples). Returns (filtered, replaced mask).
+
+    A sample is replaced when it is more than max(sigmas * 1.4826 MAD, min_deviation) from
+    the window's median.
+    """
     half = window // 2
     padded = np.pad(x, half, mode="reflect")
     windows = sliding_window_view(padded, window)
     median = np.median(windows, axis=1)
     mad = 1.4826 * np.median(np.abs(windows - median[:, None]), axis=1)
-    # A flat window (beat-quantised data) has MAD 0; never flag on a zero scale alone.
-    scale = np.maximum(mad, 1e-9 + 1e-6 * np.abs(median))
-    replaced = np.abs(x - median) > sigmas * scale
+    threshold = np.maximum(sigmas * mad, min_deviation)
+    replaced = np.abs(x - median) > np.maximum(threshold, 1e-9 * np.abs(median))
     return np.where(replaced, median, x), replaced
 
 
@@ -113,7 +123,7 @@ def filter_heart_rate(rec: Recording, cfg: PreprocessConfig | None = None) -> Fi
     if cfg.despike:
         window = odd_window(cfg.hampel_window_s, dt, 3)
         if window < H_bpm.size:
-            H_bpm, despiked = hampel(H_bpm, window, cfg.hampel_sigmas)
+            H_bpm, despiked = hampel(H_bpm, window, cfg.hampel_sigmas, cfg.hampel_min_bpm)
     window = odd_window(cfg.savgol_window_s, dt, cfg.savgol_order + 2)
     window = min(window, _largest_odd(H_bpm.size))
     order = min(cfg.savgol_order, window - 1)
@@ -121,7 +131,7 @@ def filter_heart_rate(rec: Recording, cfg: PreprocessConfig | None = None) -> Fi
     H, dH, d2H = (
         savgol_filter(h, window, order, deriv=k, delta=dt, mode="interp") for k in (0, 1, 2)
     )
-    return FilteredHeartRate(rec.t, rec.H, H, dH, d2H, despiked, resampled)
+    return FilteredHeartRate(rec.t, rec.H, H_bpm, H, dH, d2H, despiked, resampled)
 
 
 def _largest_odd(n: int) -> int:

@@ -25,7 +25,7 @@ def test_hampel_replaces_isolated_spikes_only():
 
 def test_hampel_leaves_flat_beat_quantised_steps_alone():
     x = np.repeat([70.0, 72.0, 71.0, 73.0], 25)
-    y, replaced = hampel(x, 9, 3.0)
+    y, replaced = hampel(x, 9, 3.0, min_deviation=5.0)
     np.testing.assert_array_equal(y, x)
     assert not replaced.any()
 

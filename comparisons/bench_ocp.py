@@ -1,0 +1,164 @@
+"""Benchmark of the inverse OCP against the algebraic inverse: accuracy, design choices,
+corruptions, scaling in N (with peak memory) and the infeasible-data diagnostic.
+
+    python -m comparisons.bench_ocp [--sections accuracy,corruption,design,scaling,infeasible]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from baroreflex.algebraic_inverse import estimate as algebraic
+from baroreflex.recording import Recording
+from baroreflex.synthetic import SyntheticConfig, generate
+from inverse_ocp.problem import OCPConfig
+from inverse_ocp.solve import estimate as ocp
+
+VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
+
+
+def _row(label, ests, extra=""):
+    ok = [e for e in ests if e.ok]
+    cells = []
+    for v, m in VARS:
+        x = [e.metrics[v][m] for e in ok]
+        cells.append(f"{np.mean(x):.4f} ± {np.std(x):.4f}" if x else "-")
+    secs = np.mean([e.seconds for e in ests])
+    print(f"{label:28} " + " ".join(f"{c:>16}" for c in cells)
+          + f" {secs:8.2f} {len(ests) - len(ok):6d} {extra}")
+
+
+def _header(title):
+    print(f"\n{title}")
+    print(f"{'':28} {'SMAPE P':>16} {'SMAPE Psp':>16} {'NRMSE P':>16} {'NRMSE Psp':>16} "
+          f"{'sec/rec':>8} {'failed':>6}")
+
+
+def _constant_row(ests):
+    cells = []
+    for v, m in VARS:
+        x = [e.metrics[v][f"constant_{m}"] for e in ests if e.ok]
+        cells.append(f"{np.mean(x):.4f} ± {np.std(x):.4f}")
+    print(f"{'constant predictor':28} " + " ".join(f"{c:>16}" for c in cells))
+
+
+def accuracy(n):
+    recs = list(generate(n, seed=1, config=SyntheticConfig(duration_s=600, fs_hz=5,
+                                                           noise_bpm=1.0)))
+    _header(f"{n} recordings, 600 s at 5 Hz, 1 bpm white noise, nominal parameters (defaults)")
+    o = [ocp(r) for r in recs]
+    _row("ocp", o, f"iterations {np.mean([e.iterations or 0 for e in o]):.1f}")
+    _row("algebraic", [algebraic(r) for r in recs])
+    _constant_row(o)
+
+
+def corruption(n):
+    scenarios = {
+        "(a) beat-quantised": dict(beats=True),
+        "(b) beats + 2 % ectopic": dict(beats=True, ectopic_rate=0.02),
+        "(c) 3 bpm white noise": dict(noise_bpm=3.0),
+    }
+    _header(f"Realistic corruptions, {n} recordings each, 600 s at 5 Hz (defaults)")
+    for name, kw in scenarios.items():
+        recs = list(generate(n, seed=2, config=SyntheticConfig(duration_s=600, fs_hz=5, **kw)))
+        _row(f"{name} ocp", [ocp(r) for r in recs])
+        _row(f"{name} algebraic", [algebraic(r) for r in recs])
+    recs = list(generate(n, seed=2, config=SyntheticConfig(duration_s=600, fs_hz=5, beats=True,
+                                                           ectopic_rate=0.02)))
+    raw = replace(OCPConfig().preprocess, despike=False)
+    _row("(b) ocp, no despike, LSQ", [ocp(r, config=OCPConfig(preprocess=raw)) for r in recs])
+    _row("(b) ocp, no despike, Huber", [ocp(r, config=OCPConfig(preprocess=raw, loss="huber"))
+                                        for r in recs])
+
+
+def design(n):
+    recs = list(generate(n, seed=3, config=SyntheticConfig(duration_s=600, fs_hz=5,
+                                                           noise_bpm=1.0)))
+    _header(f"Design choices, {n} recordings, 600 s at 5 Hz, 1 bpm noise")
+    choices = [("trapezoidal (default)", OCPConfig())]
+    choices += [(f"radau degree {d}", OCPConfig(scheme="radau", degree=d)) for d in (1, 2, 3)]
+    choices += [(f"tv lambda {lam:g}", OCPConfig(lam=lam)) for lam in (0.5, 2.0)]
+    choices += [(f"quadratic lambda {lam:g}", OCPConfig(regularizer="quadratic", lam=lam))
+                for lam in (0.03, 0.1, 0.3)]
+    choices += [("C_LI as explicit rows", OCPConfig(li_constraints="explicit"))]
+    for label, cfg in choices:
+        ests = [ocp(r, config=cfg) for r in recs]
+        _row(label, ests, f"iterations {np.mean([e.iterations or 0 for e in ests]):.1f}")
+
+
+def _one_size(N: int) -> dict:
+    """Run in a fresh process: build + solve of one N-sample recording, peak memory."""
+    import resource
+
+    fs = 5.0
+    rec = next(generate(1, seed=4, config=SyntheticConfig(duration_s=N / fs, fs_hz=fs,
+                                                          noise_bpm=1.0)))
+    times = []
+    for _ in range(3 if N <= 30000 else 1):
+        from inverse_ocp import transcription
+
+        transcription._CACHE.clear()  # build + solve, every run
+        t0 = time.perf_counter()
+        est = ocp(rec)
+        times.append(time.perf_counter() - t0)
+    return {"N": len(rec), "seconds": float(np.median(times)), "windows": est.extra["windows"],
+            "build": est.extra["build_seconds"], "iterations": est.iterations,
+            "status": est.status, "Psp_nrmse": est.metrics.get("Psp", {}).get("nrmse"),
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+
+def scaling(sizes):
+    print("\nCompute per recording (build + solve, median of 3; 200 000 once), peak memory")
+    print(f"{'N':>8} {'windows':>7} {'seconds':>8} {'us/sample':>9} {'build s':>8} "
+          f"{'iters':>6} {'peak RSS MB':>11} {'NRMSE Psp':>9}")
+    for N in sizes:
+        out = subprocess.run([sys.executable, "-m", "comparisons.bench_ocp", "--one-size",
+                              str(N)], capture_output=True, text=True, check=True)
+        r = json.loads(out.stdout.strip().splitlines()[-1])
+        print(f"{r['N']:8d} {r['windows']:7d} {r['seconds']:8.2f} "
+              f"{1e6 * r['seconds'] / r['N']:9.1f} {r['build']:8.2f} {r['iterations']:6d} "
+              f"{r['peak_rss_mb']:11.0f} {r['Psp_nrmse']:9.4f}", flush=True)
+
+
+def infeasible():
+    rec = next(generate(1, seed=5, config=SyntheticConfig(duration_s=300, fs_hz=5,
+                                                          noise_bpm=1.0)))
+    H = rec.H.copy()
+    dip = (rec.t > 120) & (rec.t < 135)
+    H[dip] = 45.0 + np.random.default_rng(0).normal(0, 1, dip.sum())
+    est = ocp(Recording(rec.t, H, name="dip45"))
+    print(f"\nInfeasible data (H dips to 45 bpm for 15 s): status {est.status}\n  {est.message}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sections", default="accuracy,corruption,design,scaling,infeasible")
+    ap.add_argument("--n", type=int, default=12)
+    ap.add_argument("--sizes", default="3000,7500,30000,200000")
+    ap.add_argument("--one-size", type=int, help=argparse.SUPPRESS)
+    args = ap.parse_args(argv)
+    if args.one_size:
+        print(json.dumps(_one_size(args.one_size)))
+        return
+    sections = args.sections.split(",")
+    if "accuracy" in sections:
+        accuracy(args.n)
+    if "corruption" in sections:
+        corruption(args.n)
+    if "design" in sections:
+        design(min(args.n, 4))
+    if "scaling" in sections:
+        scaling([int(x) for x in args.sizes.split(",")])
+    if "infeasible" in sections:
+        infeasible()
+
+
+if __name__ == "__main__":
+    main()

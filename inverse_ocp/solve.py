@@ -1,0 +1,172 @@
+"""Per-recording OCP solve: checks, warm start, (windowed) IPOPT solve, the Estimate.
+
+    1. shared preprocessing (uniform grid, Hampel despike, Savitzky-Golay derivative);
+    2. data admissibility: runs where the data leave C_LI / A_stab for longer than
+       ``max_violation_s`` make the recording infeasible (status "failed", no estimate is
+       written, and the message names the condition and the time ranges); shorter runs and
+       despiked samples are artefacts, given zero data weight, and flagged;
+    3. sigma, the noise level of H, estimated from the data when not given;
+    4. warm start from the algebraic inverse; IPOPT with exact Hessian; long recordings in
+       overlapping windows of one reused NLP;
+    5. post-solve checks: IPOPT's status, and runs where the fit misses the data by more
+       than 3 sigma for longer than ``max_violation_s`` (with the constraints active there).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from baroreflex.algebraic_inverse import invert
+from baroreflex.estimate import (
+    FLAG_DESPIKED,
+    FLAG_OUTSIDE_A_STAB,
+    FLAG_OUTSIDE_CLI,
+    STATUS_FAILED,
+    STATUS_FLAGGED,
+    STATUS_SUCCESS,
+    Estimate,
+)
+from baroreflex.left_inverse import D_range_on_curve, admissibility_of
+from baroreflex.metrics import score_estimate
+from baroreflex.parameters import Parameters
+from baroreflex.preprocess import filter_heart_rate
+from baroreflex.recording import Recording
+from inverse_ocp.diagnostics import data_violations, misfit_runs
+from inverse_ocp.problem import OCPConfig
+from inverse_ocp.transcription import transcription_for
+from inverse_ocp.windows import blend_weights, window_plan
+
+METHOD = "ocp"
+SIGMA_FLOOR_BPM = 0.1
+
+
+def estimate_noise_bpm(H_bpm: np.ndarray, H_smooth_bpm: np.ndarray) -> float:
+    """Robust noise level of H [bpm]: 1.4826 MAD of the residual to the smoothed H.
+
+    Unlike estimators built on differences, it also sees the quantisation "noise" of
+    heart rate formed from beat times (sample-and-hold steps). Floored at 0.1 bpm.
+    """
+    r = H_bpm - H_smooth_bpm
+    return max(SIGMA_FLOOR_BPM, float(1.4826 * np.median(np.abs(r - np.median(r)))))
+
+
+def _failed(t, method_msg, cfg, p, seconds, admissibility=None, extra=None) -> Estimate:
+    nan = np.full(t.size, np.nan)
+    return Estimate(t=t, H=nan, P=nan, Psp=nan, s=nan, Y=nan, D=nan,
+                    flags=np.zeros(t.size, int), method=METHOD, status=STATUS_FAILED,
+                    message=method_msg, seconds=seconds, admissibility=admissibility or {},
+                    config=cfg.to_dict(), params=p.to_dict(), extra=extra or {})
+
+
+def estimate(
+    recording: Recording, params: Parameters | None = None, config: OCPConfig | None = None
+) -> Estimate:
+    """Reconstruct H, P and P_sp of ``recording`` by the inverse OCP."""
+    p = params or Parameters()
+    cfg = config or OCPConfig()
+    start = time.perf_counter()
+    f = filter_heart_rate(recording, cfg.preprocess)
+    t, N = f.t, f.t.size
+    dt = f.dt
+
+    warm = invert(t, f.H, f.dH, p, cfg.margins)
+    report = admissibility_of(t, f.H, warm["Y"], warm["s_raw"], p, cfg.margins).to_dict()
+
+    d_lo, d_hi = D_range_on_curve(p, cfg.margins.eps_sat)
+    if cfg.margins.eps_deg > d_hi:
+        return _failed(t, f"A_stab is empty: eps_deg = {cfg.margins.eps_deg:g} exceeds the "
+                       f"largest |D| = {d_hi:.3f} reachable with these parameters", cfg, p,
+                       time.perf_counter() - start, report)
+
+    violations = data_violations(t, f.H, warm["Y"], warm["s_raw"], p, cfg.margins)
+    too_long = [v for v in violations if v.duration > cfg.max_violation_s]
+    if too_long:
+        shown = "; ".join(v.describe() for v in too_long[:5])
+        more = f" (and {len(too_long) - 5} more)" if len(too_long) > 5 else ""
+        return _failed(t, f"data cannot be explained by the model: {shown}{more}", cfg, p,
+                       time.perf_counter() - start, report,
+                       {"violations": [v.__dict__ for v in too_long]})
+
+    artefact = np.zeros(N, dtype=bool)
+    for v in violations:
+        artefact[v.start:v.stop] = True
+    weights = np.where(artefact | f.despiked, 0.0, 1.0)
+    sigma = cfg.noise_bpm or estimate_noise_bpm(f.H_despiked, 60.0 * f.H)
+
+    # warm start inside the bounds: P >= P_min, s in A_stab
+    P0 = warm["P"] if cfg.P_min is None else np.maximum(warm["P"], cfg.P_min)
+    Psp0 = P0 - (warm["P"] - warm["Psp"])
+    H0 = f.H * 60.0
+
+    plan = window_plan(N, cfg.window_samples, cfg.overlap_samples)
+    size = plan[0][1] - plan[0][0]
+    build_start = time.perf_counter()
+    nlp, cached = transcription_for(size, cfg, p)
+    build_seconds = time.perf_counter() - build_start
+
+    keys = ("H_bpm", "P", "Psp", "s", "Y", "D")
+    stitched = {k: np.zeros(N) for k in keys}
+    iterations, statuses, obj = 0, [], {"data": 0.0, "reg": 0.0}
+    active = {}
+    for (a, b), w in zip(plan, blend_weights(plan, N), strict=True):
+        x0 = nlp.initial_guess(H0[a:b], P0[a:b], Psp0[a:b], dt)
+        sol = nlp.solve(f.H_despiked[a:b], weights[a:b], sigma, cfg.lam / sigma, dt, x0)
+        iterations += sol["iterations"]
+        statuses.append(sol["return_status"])
+        obj["data"] += sol["objective_data"]
+        obj["reg"] += sol["objective_reg"]
+        for k in keys:
+            stitched[k][a:b] += w * sol[k]
+        for k, v in nlp.active_fractions(sol).items():
+            active[k] = active.get(k, 0.0) + v * (b - a) / sum(y - x for x, y in plan)
+        if not sol["success"]:
+            break
+    seconds = time.perf_counter() - start
+    extra = {"noise_bpm": sigma, "noise_estimated": cfg.noise_bpm is None,
+             "build_seconds": build_seconds, "nlp_cached": cached, "windows": len(plan),
+             "ipopt_status": statuses, "objective": obj, "active_constraints": active,
+             "artefact_samples": int(artefact.sum()), "despiked_samples": int(f.despiked.sum())}
+
+    failed = [s for s in statuses if s not in ("Solve_Succeeded", "Solved_To_Acceptable_Level")]
+    if failed:
+        return _failed(t, f"IPOPT did not converge: {failed[0]} (window {len(statuses)} of "
+                       f"{len(plan)}; active constraints: {_active_text(active)})", cfg, p,
+                       seconds, report, extra)
+
+    residual = np.where(weights > 0, (stitched["H_bpm"] - f.H_despiked) / sigma, 0.0)
+    misfits = [(a, b, rms) for a, b, rms in misfit_runs(t, residual, cfg.misfit_window_s,
+                                                         cfg.misfit_sigmas)
+               if t[b - 1] - t[a] > cfg.max_violation_s]
+    if misfits:
+        a, b, rms = max(misfits, key=lambda m: m[1] - m[0])
+        message = (f"the model cannot follow the data during {t[a]:.1f}-{t[b - 1]:.1f} s "
+                   f"(running RMS of the H residual {rms:.1f} sigma, sigma = {sigma:.2f} bpm); "
+                   f"active constraints: {_active_text(active)}")
+        return _failed(t, message, cfg, p, seconds, report, extra)
+
+    flags = (np.where(artefact, FLAG_OUTSIDE_CLI | FLAG_OUTSIDE_A_STAB, 0)
+             | np.where(f.despiked, FLAG_DESPIKED, 0))
+    n_art, n_spk = int(artefact.sum()), int(f.despiked.sum())
+    message = f"IPOPT {statuses[-1]} in {iterations} iterations"
+    if n_spk:
+        message += f"; {n_spk} despiked samples given zero weight"
+    if n_art:
+        status = STATUS_FLAGGED
+        message += (f"; {n_art} samples ({100 * n_art / N:.1f} %) outside C_LI/A_stab in "
+                    f"runs under {cfg.max_violation_s:g} s treated as artefacts")
+    else:
+        status = STATUS_SUCCESS
+    est = Estimate(t=t, H=stitched["H_bpm"], P=stitched["P"], Psp=stitched["Psp"],
+                   s=stitched["s"], Y=stitched["Y"], D=stitched["D"], flags=flags.astype(int),
+                   method=METHOD, status=status, message=message, seconds=seconds,
+                   iterations=iterations, admissibility=report, config=cfg.to_dict(),
+                   params=p.to_dict(), extra=extra)
+    est.metrics = score_estimate(recording, est)
+    return est
+
+
+def _active_text(active: dict) -> str:
+    on = [f"{k} {100 * v:.0f} %" for k, v in active.items() if v > 0.005]
+    return ", ".join(on) if on else "none"

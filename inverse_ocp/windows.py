@@ -1,0 +1,32 @@
+"""Overlapping windows for long recordings, blended linearly over each overlap."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def window_plan(N: int, window: int, overlap: int) -> list[tuple[int, int]]:
+    """(start, stop) of windows of exactly ``window`` samples covering 0..N (N > window)."""
+    if N <= window:
+        return [(0, N)]
+    step = window - overlap
+    starts = list(range(0, N - window, step)) + [N - window]
+    return [(a, a + window) for a in starts]
+
+
+def blend_weights(plan: list[tuple[int, int]], N: int) -> list[np.ndarray]:
+    """Per-window weights (a partition of unity): linear ramps where windows overlap."""
+    weights = []
+    for i, (a, b) in enumerate(plan):
+        w = np.ones(b - a)
+        if i > 0:
+            ov = plan[i - 1][1] - a
+            w[:ov] = np.linspace(0.0, 1.0, ov + 2)[1:-1]
+        if i < len(plan) - 1:
+            ov = b - plan[i + 1][0]
+            w[-ov:] = np.linspace(1.0, 0.0, ov + 2)[1:-1]
+        weights.append(w)
+    total = np.zeros(N)
+    for (a, b), w in zip(plan, weights, strict=True):
+        total[a:b] += w
+    return [w / total[a:b] for (a, b), w in zip(plan, weights, strict=True)]

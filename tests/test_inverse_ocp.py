@@ -1,0 +1,160 @@
+import re
+
+import numpy as np
+import pytest
+
+from baroreflex.algebraic_inverse import estimate as algebraic
+from baroreflex.estimate import STATUS_FAILED, STATUS_FLAGGED
+from baroreflex.left_inverse import Margins
+from baroreflex.recording import Recording
+from baroreflex.synthetic import SyntheticConfig, generate
+from inverse_ocp import transcription
+from inverse_ocp.problem import OCPConfig
+from inverse_ocp.solve import estimate, estimate_noise_bpm
+from inverse_ocp.transcription import radau_matrices
+from inverse_ocp.windows import blend_weights, window_plan
+
+
+@pytest.fixture(scope="module")
+def noisy_300s():
+    return list(generate(3, seed=21, config=SyntheticConfig(duration_s=300, fs_hz=5,
+                                                            noise_bpm=1.0)))
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3])
+def test_radau_differentiation_matrix_is_exact_on_polynomials(degree):
+    tau, C = radau_matrices(degree)
+    nodes = np.r_[0.0, tau]
+    for k in range(degree + 1):
+        values = nodes**k
+        slope = C.T @ values
+        np.testing.assert_allclose(slope, k * tau ** max(k - 1, 0) if k else 0 * tau,
+                                   atol=1e-12)
+    assert tau[-1] == pytest.approx(1.0)
+
+
+def test_noise_free_data_are_recovered(params):
+    rec = next(generate(1, seed=22, config=SyntheticConfig(duration_s=200, fs_hz=10)))
+    est = estimate(rec, params, OCPConfig(lam=0.01))
+    assert est.ok, est.message
+    m = est.metrics
+    print({k: round(v["nrmse"], 5) for k, v in m.items()})
+    assert m["P"]["smape"] < 1e-3 and m["Psp"]["smape"] < 1e-3
+
+
+@pytest.mark.slow
+def test_at_least_as_accurate_as_the_algebraic_inverse(params, noisy_300s):
+    """Mean over recordings, on every variable and both metrics (the issue's criterion)."""
+    ocp_runs = [estimate(rec, params) for rec in noisy_300s]
+    alg_runs = [algebraic(rec, params) for rec in noisy_300s]
+    assert all(o.ok for o in ocp_runs), [o.message for o in ocp_runs]
+    for v in ("P", "Psp"):
+        for m in ("smape", "nrmse"):
+            o = np.mean([e.metrics[v][m] for e in ocp_runs])
+            a = np.mean([e.metrics[v][m] for e in alg_runs])
+            print(v, m, round(o, 5), round(a, 5))
+            assert o <= a
+
+
+def test_hard_constraints_hold_on_the_solution(params, noisy_300s):
+    s_data = algebraic(noisy_300s[0], params).s
+    eps = 0.95 * min(s_data.min(), 1 - s_data.max())  # tight, but the data satisfy it
+    cfg = OCPConfig(margins=Margins(eps_sat=eps, eps_deg=2.0))
+    est = estimate(noisy_300s[0], params, cfg)
+    assert est.ok, est.message
+    assert est.s.min() >= eps - 1e-8 and est.s.max() <= 1 - eps + 1e-8
+    assert np.all(est.D >= 2.0 - 1e-8)
+    assert est.P.min() >= 60.0 - 1e-6
+    assert np.all(est.Y >= -params.V_H - 1e-9) and np.all(est.Y <= params.beta_H + 1e-9)
+    # the dynamics are hard: the trapezoidal defects vanish on the returned nodes
+    from baroreflex.model import rates
+
+    dH, dP = rates(est.H / 60, est.P, est.Psp, params)
+    dt = est.t[1] - est.t[0]
+    defect = np.diff(est.H / 60) - dt / 2 * (dH[1:] + dH[:-1])
+    assert np.max(np.abs(defect)) < 1e-8
+
+
+def test_infeasible_dip_names_constraint_and_time_range(params):
+    t = np.arange(0.0, 200.0, 0.2)
+    H = 95.0 + np.random.default_rng(1).normal(0, 1, t.size)
+    H[(t >= 120) & (t < 135)] = 45.0
+    est = estimate(Recording(t, H, name="dip"), params)
+    assert est.status == STATUS_FAILED
+    found = re.search(r"H below the reachable band 58.7 bpm: -V_H <= Y cannot hold during "
+                      r"([\d.]+)-([\d.]+) s", est.message)
+    assert found, est.message
+    start, stop = map(float, found.groups())
+    assert 118 <= start <= 124 and 130 <= stop <= 137  # edges smoothed by the 12 s filter
+
+
+def test_short_violation_is_an_artefact(params):
+    t = np.arange(0.0, 200.0, 0.2)
+    H = 95.0 + np.random.default_rng(2).normal(0, 0.5, t.size)
+    H[(t >= 100) & (t < 101.6)] = 52.0  # 1.6 s
+    est = estimate(Recording(t, H, name="blip"), params)
+    assert est.ok, est.message
+    assert est.status == STATUS_FLAGGED or est.extra["despiked_samples"] > 0
+    assert np.all(np.isfinite(est.Psp))
+
+
+def test_rest_heart_rate_with_P_min_is_reported_not_silently_fitted(params):
+    """60-70 bpm needs P < 60 mmHg with nominal parameters: the tool must say so."""
+    t = np.arange(0.0, 200.0, 0.2)
+    H = 65.0 + 2 * np.sin(t / 10) + np.random.default_rng(3).normal(0, 1, t.size)
+    est = estimate(Recording(t, H, name="rest"), params)
+    assert est.status == STATUS_FAILED
+    assert "P_lower_P_min" in est.message
+    ok = estimate(Recording(t, H, name="rest"), params, OCPConfig(P_min=None))
+    assert ok.ok and ok.P.mean() < 60
+
+
+def test_empty_A_stab_is_said(params, noisy_300s):
+    cfg = OCPConfig(margins=Margins(eps_sat=1e-3, eps_deg=3.0))
+    est = estimate(noisy_300s[0], params, cfg)
+    assert est.status == STATUS_FAILED and "A_stab is empty" in est.message
+
+
+def test_nlp_is_built_once_per_size(params, noisy_300s):
+    transcription._CACHE.clear()
+    first = estimate(noisy_300s[0], params)
+    second = estimate(noisy_300s[1], params)
+    assert not first.extra["nlp_cached"] and second.extra["nlp_cached"]
+
+
+def test_windowed_solve_matches_single_window(params, noisy_300s):
+    rec = noisy_300s[2]
+    whole = estimate(rec, params)
+    windowed = estimate(rec, params, OCPConfig(window_samples=600, overlap_samples=150))
+    assert windowed.extra["windows"] > 1
+    inner = slice(50, -50)
+    assert np.max(np.abs(windowed.Psp - whole.Psp)[inner]) < 1.0  # mmHg
+    jumps = np.abs(np.diff(windowed.Psp))
+    assert jumps.max() < 3 * np.abs(np.diff(whole.Psp)).max() + 0.5  # no seams
+
+
+def test_window_plan_and_blend_are_a_partition_of_unity():
+    plan = window_plan(1050, 400, 100)
+    assert plan[0] == (0, 400) and plan[-1] == (650, 1050)
+    assert all(b - a == 400 for a, b in plan)
+    total = np.zeros(1050)
+    for (a, b), w in zip(plan, blend_weights(plan, 1050), strict=True):
+        total[a:b] += w
+    np.testing.assert_allclose(total, 1.0)
+    assert window_plan(300, 400, 100) == [(0, 300)]
+
+
+def test_noise_estimate():
+    rng = np.random.default_rng(0)
+    smooth = 90 + 5 * np.sin(np.arange(3000) / 200)
+    assert estimate_noise_bpm(smooth + rng.normal(0, 2, 3000), smooth) == pytest.approx(2, rel=0.1)
+    assert estimate_noise_bpm(smooth, smooth) == 0.1
+
+
+def test_config_validation():
+    with pytest.raises(ValueError):
+        OCPConfig(scheme="euler")
+    with pytest.raises(ValueError):
+        OCPConfig(scheme="radau", degree=5)
+    with pytest.raises(ValueError):
+        OCPConfig(window_samples=100, overlap_samples=60)
