@@ -8,6 +8,8 @@ import sys
 from dataclasses import fields
 from pathlib import Path
 
+import numpy as np
+
 from baroreflex.batch import TaskResult, default_jobs, run_batch
 from baroreflex.config import ConfigError, from_mapping, load_toml
 from baroreflex.parameters import Parameters
@@ -200,6 +202,67 @@ def cmd_solve(args) -> int:
     return EXIT_FAILED if summary.failures else EXIT_OK
 
 
+# ----------------------------------------------------------------------------- stability
+
+
+def cmd_stability(args) -> int:
+    import time
+
+    from baroreflex.atomic import write_text_atomic
+    from baroreflex.stability import Bounds
+    from comparisons.stability_study import StudyConfig, run
+
+    config = load_config(args.config)
+    params = params_from(config)
+    table = dict(config.get("stability", {}))
+    bounds = from_mapping(Bounds, table.pop("bounds", {}), "[stability.bounds] ")
+    study = from_mapping(StudyConfig, table, "[stability] ")
+    study = StudyConfig(**{**study.__dict__, "bounds": bounds})
+    start = time.perf_counter()
+    summary = run(args.out, study, params, progress=lambda m: print(f"  {m}", flush=True),
+                  derive=args.derive_bounds)
+    summary["seconds"] = time.perf_counter() - start
+    summary["params"] = params.to_dict()
+    write_text_atomic(Path(args.out) / "summary.json", json.dumps(summary, indent=2) + "\n")
+    print(stability_text(summary))
+    print(f"wrote ch_grid.csv, sensitivity.csv, empirical.csv, summary.json and figures to "
+          f"{args.out} ({summary['seconds']:.1f} s)")
+    return EXIT_OK
+
+
+def stability_text(s: dict) -> str:
+    g, op, e, b = s["grid_min"], s["operating_point"], s["empirical"], s["bounds"]
+    sens = "; ".join(
+        f"({r['eps_sat']:.3g}, {r['eps_deg']:.3g}): "
+        + ", ".join(f"{k} {r[k]:+.2f}" for k in ("U", "M_Ydot", "M_sdot", "T"))
+        for r in s["sensitivity"])
+    return "\n".join([
+        f"C_H with U = {b['U']:g} mmHg, M_Ydot = {b['M_Ydot']:g} s^-3, M_sdot = "
+        f"{b['M_sdot']:g} s^-1, T = {b['T']:g} s (model units: H in s^-1)",
+        f"  decreasing in eps_deg: {s['monotone_decreasing_in_eps_deg']}, in eps_sat towards "
+        f"0.5: {s['monotone_decreasing_in_eps_sat']}",
+        f"  minimum over the feasible grid: log10 C_H = {g['log10_C_H']:.3f} at eps_sat = "
+        f"{g['eps_sat']:.3g}, eps_deg = {g['eps_deg']:.3g}; maximum log10 C_H = "
+        f"{s['grid_max_log10']:.2f}",
+        f"  A_stab empty in {s['empty_cells']} of {s['cells']} cells (eps_deg above max |D|)",
+        f"  |b| T alone = {32.258 * b['T']:.0f}: log10 C_H >= {np.log10(32.258 * b['T']):.2f} "
+        "everywhere; the paper's -0.08 matches T in normalised time: T = 40/7500 gives "
+        f"log10 C_H min = {s['normalised_time_check']['log10_C_H_min']:.3f}",
+        f"  Spearman rho of log10 C_H with the bounds at (eps_sat, eps_deg): {sens}",
+        f"  Monte Carlo sampled the most sensitive uncertain bounds: "
+        f"{', '.join(s['monte_carlo_sampled'])}",
+        f"recommended operating point (admits 99 % of simulated samples): eps_sat = "
+        f"{op['eps_sat']:.3g}, eps_deg = {op['eps_deg']:.3g}, C_H = {op['C_H']:.4g} "
+        f"(log10 {op['log10_C_H']:.3f})",
+        f"empirical check, {e['pairs']} admissible trajectory pairs: {e['violations']} "
+        f"violations of the bound; bound / actual median {e['median_bound_over_actual']:.1f}, "
+        f"min {e['min_bound_over_actual']:.1f}",
+        f"  amplification of the inverse used here (H, dH/dt only): median "
+        f"{e['median_actual_W1']:.1f}, 95th percentile {e['p95_actual_W1']:.1f} mmHg per "
+        f"W1 unit",
+    ])
+
+
 # ----------------------------------------------------------------------------- parser
 
 
@@ -254,6 +317,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the batch on a dask.distributed cluster (e.g. tcp://host:8786)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("stability", help="stability constant C_H: sweep, sensitivity, check",
+                       description="Evaluate the paper's stability constant C_H over "
+                       "(eps_sat, eps_deg), its sensitivity to the fixed bounds, a Monte Carlo "
+                       "envelope, and an empirical check on simulated trajectory pairs.")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--config", help="TOML file ([params], [stability], [stability.bounds])")
+    p.add_argument("--derive-bounds", action="store_true",
+                   help="re-derive the reference margins from 50 simulated recordings (~1 min)")
+    p.set_defaults(func=cmd_stability)
     return ap
 
 

@@ -100,10 +100,17 @@ def admissible_s_interval(p: Parameters, eps_sat: float, eps_deg: float,
 
 @dataclass(frozen=True)
 class Margins:
-    """Margins of the admissible set A_stab: s in [eps_sat, 1-eps_sat], |D| >= eps_deg."""
+    """Margins of the admissible set A_stab: s in [eps_sat, 1-eps_sat], |D| >= eps_deg.
 
-    eps_sat: float = 1e-3
-    eps_deg: float = 1e-3
+    Defaults from the stability study (``baroinv stability``, README "Stability"): its
+    C_H-minimising operating point admitting 99 % of simulated samples is eps_sat = 0.16,
+    eps_deg = 1.9. eps_deg = 1.9 is adopted (|D| >= 2.18 along the model's curve, so it
+    never rejects model-consistent data with nominal parameters); eps_sat is not: real
+    resting heart rates put s at 0.9-0.95 with nominal parameters, so 0.01 is used.
+    """
+
+    eps_sat: float = 0.01
+    eps_deg: float = 1.9
 
     def __post_init__(self):
         if not 0 <= self.eps_sat < 0.5 or self.eps_deg < 0:

@@ -72,19 +72,25 @@ def corruption(n):
         _row(f"{name} algebraic", [algebraic(r) for r in recs])
     recs = list(generate(n, seed=2, config=SyntheticConfig(duration_s=600, fs_hz=5, beats=True,
                                                            ectopic_rate=0.02)))
-    raw = replace(OCPConfig().preprocess, despike=False)
-    _row("(b) ocp, no despike, LSQ", [ocp(r, config=OCPConfig(preprocess=raw)) for r in recs])
-    _row("(b) ocp, no despike, Huber", [ocp(r, config=OCPConfig(preprocess=raw, loss="huber"))
-                                        for r in recs])
+    # without the despike the misfit check (rightly) refuses these; switch it off to see
+    # what the loss alone does with the spikes
+    raw = OCPConfig(preprocess=replace(OCPConfig().preprocess, despike=False),
+                    misfit_sigmas=float("inf"))
+    _row("(b) no despike, LSQ*", [ocp(r, config=raw) for r in recs])
+    _row("(b) no despike, Huber*", [ocp(r, config=replace(raw, loss="huber")) for r in recs])
+    print("  * misfit check off; with it on, both refuse every recording (spikes of 15-30 bpm "
+          "are >100 sigma)")
 
 
 def design(n):
     recs = list(generate(n, seed=3, config=SyntheticConfig(duration_s=600, fs_hz=5,
                                                            noise_bpm=1.0)))
     _header(f"Design choices, {n} recordings, 600 s at 5 Hz, 1 bpm noise")
-    choices = [("trapezoidal (default)", OCPConfig())]
+    choices = [("trapezoidal, tv2 1 (default)", OCPConfig())]
     choices += [(f"radau degree {d}", OCPConfig(scheme="radau", degree=d)) for d in (1, 2, 3)]
-    choices += [(f"tv lambda {lam:g}", OCPConfig(lam=lam)) for lam in (0.5, 2.0)]
+    choices += [(f"tv2 lambda {lam:g}", OCPConfig(lam=lam)) for lam in (0.5, 2.0)]
+    choices += [(f"tv lambda {lam:g}", OCPConfig(regularizer="tv", lam=lam))
+                for lam in (0.5, 1.0, 2.0)]
     choices += [(f"quadratic lambda {lam:g}", OCPConfig(regularizer="quadratic", lam=lam))
                 for lam in (0.03, 0.1, 0.3)]
     choices += [("C_LI as explicit rows", OCPConfig(li_constraints="explicit"))]
@@ -93,38 +99,48 @@ def design(n):
         _row(label, ests, f"iterations {np.mean([e.iterations or 0 for e in ests]):.1f}")
 
 
-def _one_size(N: int) -> dict:
-    """Run in a fresh process: build + solve of one N-sample recording, peak memory."""
+def _one_size(path: str) -> dict:
+    """Run in a fresh process: read one recording, build + solve it; peak memory."""
     import resource
 
-    fs = 5.0
-    rec = next(generate(1, seed=4, config=SyntheticConfig(duration_s=N / fs, fs_hz=fs,
-                                                          noise_bpm=1.0)))
+    from baroreflex.recording import read_recording_csv
+    from inverse_ocp import transcription
+
+    rec = read_recording_csv(path)
+    N = len(rec)
     times = []
     for _ in range(3 if N <= 30000 else 1):
-        from inverse_ocp import transcription
-
         transcription._CACHE.clear()  # build + solve, every run
         t0 = time.perf_counter()
         est = ocp(rec)
         times.append(time.perf_counter() - t0)
-    return {"N": len(rec), "seconds": float(np.median(times)), "windows": est.extra["windows"],
+    return {"N": N, "seconds": float(np.median(times)), "windows": est.extra["windows"],
             "build": est.extra["build_seconds"], "iterations": est.iterations,
             "status": est.status, "Psp_nrmse": est.metrics.get("Psp", {}).get("nrmse"),
             "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
 def scaling(sizes):
-    print("\nCompute per recording (build + solve, median of 3; 200 000 once), peak memory")
+    import tempfile
+
+    from baroreflex.recording import write_recording_csv
+
+    print("\nCompute per recording (build + solve, median of 3; 200 000 once), peak memory of "
+          "a process that reads the CSV and solves it (5 Hz, 1 bpm noise)")
     print(f"{'N':>8} {'windows':>7} {'seconds':>8} {'us/sample':>9} {'build s':>8} "
           f"{'iters':>6} {'peak RSS MB':>11} {'NRMSE Psp':>9}")
-    for N in sizes:
-        out = subprocess.run([sys.executable, "-m", "comparisons.bench_ocp", "--one-size",
-                              str(N)], capture_output=True, text=True, check=True)
-        r = json.loads(out.stdout.strip().splitlines()[-1])
-        print(f"{r['N']:8d} {r['windows']:7d} {r['seconds']:8.2f} "
-              f"{1e6 * r['seconds'] / r['N']:9.1f} {r['build']:8.2f} {r['iterations']:6d} "
-              f"{r['peak_rss_mb']:11.0f} {r['Psp_nrmse']:9.4f}", flush=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        for N in sizes:
+            rec = next(generate(1, seed=4, config=SyntheticConfig(duration_s=(N - 1) / 5.0,
+                                                                  fs_hz=5.0, noise_bpm=1.0)))
+            path = f"{tmp}/n{N}.csv"
+            write_recording_csv(rec, path)
+            out = subprocess.run([sys.executable, "-m", "comparisons.bench_ocp", "--one-size",
+                                  path], capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            print(f"{r['N']:8d} {r['windows']:7d} {r['seconds']:8.2f} "
+                  f"{1e6 * r['seconds'] / r['N']:9.1f} {r['build']:8.2f} {r['iterations']:6d} "
+                  f"{r['peak_rss_mb']:11.0f} {r['Psp_nrmse']:9.4f}", flush=True)
 
 
 def infeasible():
@@ -142,7 +158,7 @@ def main(argv=None):
     ap.add_argument("--sections", default="accuracy,corruption,design,scaling,infeasible")
     ap.add_argument("--n", type=int, default=12)
     ap.add_argument("--sizes", default="3000,7500,30000,200000")
-    ap.add_argument("--one-size", type=int, help=argparse.SUPPRESS)
+    ap.add_argument("--one-size", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one_size:
         print(json.dumps(_one_size(args.one_size)))
