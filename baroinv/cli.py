@@ -181,6 +181,19 @@ def cmd_solve(args) -> int:
     params = params_from(config)
     section = registry()[args.method][2]
     method_table = dict(config.get(section, {}))
+    if args.weights:
+        if args.method != "piisne":
+            raise CLIError("--weights is for --method piisne")
+        method_table["weights"] = str(Path(args.weights).resolve())
+    if args.method == "piisne" and not method_table.get("weights"):
+        raise CLIError("--method piisne needs --weights MODEL.pt (train one with baroinv train)")
+    if args.method == "piisne":
+        from neural.checkpoint import CheckpointError, load_checkpoint
+
+        try:
+            load_checkpoint(method_table["weights"])  # fail once, clearly, before the batch
+        except CheckpointError as err:
+            raise CLIError(str(err)) from None
     if args.verbose:
         if "verbose" not in {f.name for f in fields(registry()[args.method][1])}:
             raise CLIError(f"--verbose: method {args.method} has no solver log")
@@ -200,6 +213,54 @@ def cmd_solve(args) -> int:
     print(summary.text())
     print(f"results in {args.out}")
     return EXIT_FAILED if summary.failures else EXIT_OK
+
+
+# ----------------------------------------------------------------------------- train
+
+
+def cmd_train(args) -> int:
+    from neural.estimator import PIISNE
+    from neural.train import PIISNEConfig, TrainingCollapsed
+
+    config = load_config(args.config)
+    params = params_from(config)
+    table = dict(config.get("piisne_train", {}))
+    if args.recipe == "paper":
+        base = PIISNEConfig.paper()
+        cfg = from_mapping(PIISNEConfig, {**_plain(base), **table}, "[piisne_train] ")
+    else:
+        cfg = from_mapping(PIISNEConfig, table, "[piisne_train] ")
+    if args.seed is not None:
+        cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "seed": args.seed})
+    if args.no_li:
+        cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "use_li_loss": False})
+    recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
+    model = PIISNE(cfg, params)
+    try:
+        model.fit(recordings, progress=not args.no_progress)
+    except TrainingCollapsed as err:
+        raise CLIError(f"{err}; no checkpoint written") from None
+    model.save(args.out)
+    info = model.info
+    print(f"trained on {info['n_train']} samples ({len(recordings)} recording(s)) in "
+          f"{info['seconds']:.1f} s on {info['device']}; best validation monitor "
+          f"{info['best_monitor']:.4g} at step {info['best_step']}")
+    for rec in recordings:
+        if rec.P is None and rec.Psp is None or len(rec) <= cfg.train_samples + 20:
+            continue
+        held = rec.slice(cfg.train_samples, len(rec))
+        m = model.estimate(held).metrics
+        print(f"  held-out {rec.name}: " + ", ".join(
+            f"{v} SMAPE {m[v]['smape']:.4f} NRMSE {m[v]['nrmse']:.4f}" for v in m))
+    print(f"wrote {args.out}")
+    return EXIT_OK
+
+
+def _plain(cfg) -> dict:
+    """A config dataclass as nested plain data (for from_mapping)."""
+    from dataclasses import asdict
+
+    return asdict(cfg)
 
 
 # ----------------------------------------------------------------------------- stability
@@ -313,10 +374,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="redo recordings that have results")
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
     p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")
+    p.add_argument("--weights", metavar="MODEL.pt", help="trained PIISNE checkpoint (piisne)")
     p.add_argument("--dask-scheduler", metavar="ADDRESS",
                    help="run the batch on a dask.distributed cluster (e.g. tcp://host:8786)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("train", help="train the PIISNE neural estimator",
+                       description="Train PIISNE on the first train_samples (7500) samples of "
+                       "each recording and write one checkpoint file.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--out", required=True, metavar="MODEL.pt", help="checkpoint to write")
+    p.add_argument("--config", help="TOML file ([params], [piisne_train])")
+    p.add_argument("--recipe", choices=["adam_lbfgs", "paper"], default="adam_lbfgs",
+                   help="default Adam->L-BFGS recipe, or the paper's protocol verbatim")
+    p.add_argument("--seed", type=int, help="random seed (default 0)")
+    p.add_argument("--no-li", action="store_true", help="train without L_ID (ablation)")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("stability", help="stability constant C_H: sweep, sensitivity, check",
                        description="Evaluate the paper's stability constant C_H over "

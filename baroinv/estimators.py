@@ -12,10 +12,12 @@ from baroreflex import algebraic_inverse
 def registry() -> dict:
     from inverse_ocp import problem as ocp_problem
     from inverse_ocp import solve as ocp_solve
+    from neural import solve as piisne_solve
 
     return {
         "algebraic": (algebraic_inverse.estimate, algebraic_inverse.AlgebraicConfig, "algebraic"),
         "ocp": (ocp_solve.estimate, ocp_problem.OCPConfig, "ocp"),
+        "piisne": (piisne_solve.estimate, piisne_solve.PIISNESolveConfig, "piisne"),
     }
 
 

@@ -1,0 +1,71 @@
+"""One checkpoint file: weights, normalisation, model parameters, config, training history.
+
+Saved with ``torch.save`` (written to a temporary file, then renamed) and loaded with
+``weights_only=True``; loading validates the format, version and architecture and fails
+with :class:`CheckpointError` naming the file and the problem.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import torch
+
+from baroreflex.atomic import atomic_path
+from baroreflex.parameters import Parameters
+from neural.inputs import Normalisation
+from neural.network import LAYERS, PIISNENet
+
+FORMAT = "baroinv-piisne"
+VERSION = 1
+
+
+class CheckpointError(ValueError):
+    pass
+
+
+def save_checkpoint(path, net: PIISNENet, norm: Normalisation, params: Parameters,
+                    config: dict, info: dict) -> None:
+    blob = {
+        "format": FORMAT,
+        "version": VERSION,
+        "layers": list(net.layers),
+        "state_dict": {k: v.detach().cpu() for k, v in net.state_dict().items()},
+        "normalisation": norm.to_dict(),
+        "params": params.to_dict(),
+        "config": config,
+        "info": info,
+    }
+    with atomic_path(path) as tmp:
+        torch.save(blob, tmp)
+
+
+def load_checkpoint(path, device="cpu") -> dict:
+    """-> dict with ``net`` (PIISNENet, eval mode), ``normalisation``, ``params``, ``config``,
+    ``info``."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: no such checkpoint file")
+    try:
+        blob = torch.load(path, map_location=device, weights_only=True)
+    except Exception as err:  # corrupt, truncated, or not a torch file at all
+        raise CheckpointError(f"{path}: not a readable checkpoint ({type(err).__name__})") from None
+    if not isinstance(blob, dict) or blob.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a baroinv PIISNE checkpoint")
+    if blob.get("version") != VERSION:
+        raise CheckpointError(f"{path}: checkpoint version {blob.get('version')} "
+                              f"(this baroinv reads {VERSION})")
+    if tuple(blob.get("layers", ())) != LAYERS:
+        raise CheckpointError(f"{path}: architecture {blob.get('layers')} is not {list(LAYERS)}")
+    net = PIISNENet().to(device)
+    try:
+        net.load_state_dict(blob["state_dict"])
+        norm = Normalisation(**blob["normalisation"])
+        params = Parameters.from_dict(blob["params"])
+    except (KeyError, RuntimeError, TypeError, ValueError) as err:
+        raise CheckpointError(f"{path}: mismatched contents ({str(err).splitlines()[0]})") \
+            from None
+    net.eval()
+    return {"net": net, "normalisation": norm, "params": params, "config": blob["config"],
+            "info": blob.get("info", {}), "path": os.fspath(path)}
