@@ -263,6 +263,39 @@ def _plain(cfg) -> dict:
     return asdict(cfg)
 
 
+# ----------------------------------------------------------------------------- cross-eval
+
+
+def cmd_cross_eval(args) -> int:
+    from comparisons.cross_eval import cross_eval
+    from neural.train import PIISNEConfig
+
+    config = load_config(args.config)
+    params = params_from(config)
+    cfg = from_mapping(PIISNEConfig, dict(config.get("piisne_train", {})), "[piisne_train] ")
+    if args.ablate_li:
+        cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "use_li_loss": False})
+    recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
+    if len(recordings) < 2:
+        raise CLIError("cross-eval needs at least two recordings")
+    res = cross_eval(recordings, cfg, params, args.out, jobs=args.jobs,
+                     progress=not args.no_progress)
+    for var in ("H", "P", "Psp"):
+        M = res["matrices"].get(("nrmse", var))
+        if M is None:
+            continue
+        off = ~np.eye(*M.shape, dtype=bool) if M.shape[0] == M.shape[1] else np.ones_like(M, bool)
+        vals = M[off & np.isfinite(M)]
+        sm = res["matrices"][("smape", var)][off & np.isfinite(M)]
+        print(f"off-diagonal {var}: NRMSE median {np.median(vals):.4f}, SMAPE mean "
+              f"{np.mean(sm):.4f} +- {np.std(sm):.4f} over {vals.size} pairs")
+    if res["failures"]:
+        print(f"collapsed (no model): {', '.join(res['failures'])}")
+    print(f"{'ablation (no L_ID)' if args.ablate_li else 'cross-eval'}: "
+          f"{len(res['sources'])} models, results in {args.out}")
+    return EXIT_OK
+
+
 # ----------------------------------------------------------------------------- stability
 
 
@@ -392,6 +425,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-li", action="store_true", help="train without L_ID (ablation)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("cross-eval", help="train one PIISNE per recording, test on all",
+                       description="Cross-subject study: one model per recording (source), "
+                       "evaluated on every recording (target); matrices, heatmaps, violins, "
+                       "best/worst off-diagonal cases.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--config", help="TOML file ([params], [piisne_train])")
+    p.add_argument("--ablate-li", action="store_true", help="train without L_ID (ablation)")
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel trainings")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_cross_eval)
 
     p = sub.add_parser("stability", help="stability constant C_H: sweep, sensitivity, check",
                        description="Evaluate the paper's stability constant C_H over "

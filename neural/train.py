@@ -11,6 +11,14 @@
                           it between blocks ("refresh") makes it grow like 1 / L_dyn and
                           drives H_hat to a constant: measured, every run collapsed.
 
+Virtual quasi-static points (``virtual_points``, time_input "none" only, off by default):
+heart rates spread over the model's reachable band with dh_norm/dt = 0, where the data term
+asks H_hat = H and the physics terms apply as everywhere. For a constant H the model has
+exactly one equilibrium (P, P_sp), so these points pin the learned map to it where the
+recording has no data. Measured (README, "PIISNE"): they remove the worst cross-subject
+outliers but cost accuracy inside the training range; placing them only outside the
+training range was worse still. Hence off by default.
+
 The monitor for early stopping and checkpoint selection is the unweighted sum
 L_data + L_dyn + L_ID on the validation samples (with w_phys detached the weighted total is
 just 2 L_data, which ignores the physics). Samples are the first ``train_samples`` of the
@@ -61,6 +69,7 @@ class PIISNEConfig:
     margins: Margins = field(default_factory=Margins)
     P_min: float | None = 60.0
     use_li_loss: bool = True
+    virtual_points: int = 0
     lambda_sat: float = 1.0
     sat_form: str = "two_sided"
     lambda_std: float = 0.0
@@ -189,6 +198,12 @@ def fit_network(recordings: list[Recording], cfg: PIISNEConfig, p: Parameters,
 
     xt, vt, Ht = cat(train_parts)
     xv, vv, Hv = cat(val_parts)
+    if cfg.virtual_points and cfg.time_input == "none":
+        lo, hi = p.reachable_band_bpm()
+        Hq = torch.linspace(lo + 0.5, hi - 0.5, cfg.virtual_points, device=device)
+        xq = torch.stack([torch.zeros_like(Hq), (Hq - norm.H_mean) / norm.H_std], 1)
+        xt, vt, Ht = (torch.cat([xt, xq]), torch.cat([vt, torch.zeros_like(xq)]),
+                      torch.cat([Ht, Hq]))
     net = PIISNENet().to(device)
     history = []
     best = {"monitor": math.inf, "state": None, "step": 0}

@@ -1,0 +1,153 @@
+"""Cross-subject evaluation of PIISNE (paper section VIII.B) and the L_ID ablation (IX.A).
+
+One model per recording ("source key", trained on its first ``train_samples``), evaluated on
+the full series of every recording ("target key"). Writes, in ``out``:
+
+    models/<source>.pt                 the checkpoints
+    cross_long.csv                     one row per (source, target, variable): SMAPE, NRMSE,
+                                       fraction of target samples outside the source's H range
+    cross_<metric>_<variable>.csv      matrices, rows = targets, columns = sources
+    heatmap_<metric>_<variable>.png    the matrices as heatmaps
+    violins_nrmse_<variable>.png       per-source distributions over the other targets
+    best_offdiag.png, worst_offdiag.png  H_hat vs H, P_hat and P_sp_hat, and KDEs of the
+                                       LF (0.04-0.15 Hz) / HF (0.15-0.4 Hz) band energies
+    failures.csv                       sources whose training collapsed
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from baroreflex.atomic import atomic_path
+from baroreflex.batch import TaskResult, run_batch
+from baroreflex.recording import Recording
+
+LF, HF = (0.04, 0.15), (0.15, 0.4)
+
+
+def _train_task(rec: Recording, cfg_dict: dict, params_dict: dict, path: str) -> TaskResult:
+    from baroreflex.config import from_mapping
+    from baroreflex.parameters import Parameters
+    from neural.estimator import PIISNE
+    from neural.train import PIISNEConfig, TrainingCollapsed
+
+    cfg = from_mapping(PIISNEConfig, cfg_dict)
+    try:
+        model = PIISNE(cfg, Parameters.from_dict(params_dict)).fit(rec, progress=False)
+    except TrainingCollapsed as err:
+        return TaskResult(rec.name, "failed", str(err))
+    model.save(path)
+    return TaskResult(rec.name, "done", "", {"seconds": model.info["seconds"]})
+
+
+def band_energies(t, x, window_s: float = 60.0) -> tuple[np.ndarray, np.ndarray]:
+    """LF and HF band energy of ``x`` in sliding windows (50 % overlap, Welch per window)."""
+    from scipy.signal import welch
+
+    fs = 1.0 / float(np.median(np.diff(t)))
+    n = int(window_s * fs)
+    lf, hf = [], []
+    for a in range(0, max(1, x.size - n + 1), max(1, n // 2)):
+        seg = x[a:a + n]
+        if seg.size < n // 2:
+            break
+        f, pxx = welch(seg - seg.mean(), fs=fs, nperseg=min(seg.size, n))
+        df = f[1] - f[0] if f.size > 1 else 1.0
+        lf.append(pxx[(f >= LF[0]) & (f < LF[1])].sum() * df)
+        hf.append(pxx[(f >= HF[0]) & (f < HF[1])].sum() * df)
+    return np.array(lf), np.array(hf)
+
+
+def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
+               progress: bool = True) -> dict:
+    from baroreflex.metrics import score_estimate
+    from neural.estimator import PIISNE
+
+    out = Path(out)
+    (out / "models").mkdir(parents=True, exist_ok=True)
+    tasks = [(r.name, (r, cfg.to_dict(), params.to_dict(), str(out / "models" / f"{r.name}.pt")))
+             for r in recordings]
+    summary = run_batch(_train_task, tasks, jobs=jobs, progress=progress,
+                        desc="train (one model per source)")
+    trained = [r for r, res in zip(recordings, summary.results, strict=True) if not res.failed]
+    rows = []
+    for src in trained:
+        model = PIISNE.load(out / "models" / f"{src.name}.pt", device="cpu")
+        for tgt in recordings:
+            est = model.estimate(tgt)
+            for var, m in score_estimate(tgt, est).items():
+                rows.append({"source": src.name, "target": tgt.name, "variable": var,
+                             "smape": m["smape"], "nrmse": m["nrmse"],
+                             "outside_training_range": est.extra[
+                                 "frac_outside_training_H_range"]})
+    _write_rows(out / "cross_long.csv", rows)
+    _write_rows(out / "failures.csv", [{"source": r.name, "message": r.message}
+                                       for r in summary.failures] or
+                [{"source": "", "message": ""}])
+    names = [r.name for r in recordings]
+    sources = [r.name for r in trained]
+    variables = sorted({r["variable"] for r in rows}, key=["H", "P", "Psp"].index)
+    matrices = {}
+    for var in variables:
+        for metric in ("nrmse", "smape"):
+            M = np.full((len(names), len(sources)), np.nan)
+            for r in rows:
+                if r["variable"] == var:
+                    M[names.index(r["target"]), sources.index(r["source"])] = r[metric]
+            matrices[(metric, var)] = M
+            _write_matrix(out / f"cross_{metric}_{var}.csv", M, names, sources)
+    if rows:
+        from comparisons import cross_figures as figs
+
+        for (metric, var), M in matrices.items():
+            figs.heatmap(out / f"heatmap_{metric}_{var}.png", M, names, sources,
+                         f"{metric.upper()} of {var}: model (column) on recording (row)")
+        for var in variables:
+            figs.violins(out / f"violins_nrmse_{var}.png", matrices[("nrmse", var)], names,
+                         sources, var)
+        best, worst = _extreme_offdiag(matrices[("nrmse", "H")], names, sources)
+        by_name = {r.name: r for r in recordings}
+        for label, pair in (("best", best), ("worst", worst)):
+            if pair is None:
+                continue
+            model = PIISNE.load(out / "models" / f"{pair[0]}.pt", device="cpu")
+            tgt = by_name[pair[1]]
+            figs.offdiag(out / f"{label}_offdiag.png", tgt, model.estimate(tgt), pair, label,
+                         band_energies)
+    return {"rows": rows, "failures": [r.name for r in summary.failures],
+            "sources": sources, "targets": names, "matrices": matrices,
+            "train_seconds": [r.info.get("seconds") for r in summary.results if not r.failed]}
+
+
+def _extreme_offdiag(M, names, sources):
+    best = worst = None
+    lo, hi = np.inf, -np.inf
+    for j, s in enumerate(sources):
+        for i, t in enumerate(names):
+            if t == s or np.isnan(M[i, j]):
+                continue
+            if M[i, j] < lo:
+                lo, best = M[i, j], (s, t)
+            if M[i, j] > hi:
+                hi, worst = M[i, j], (s, t)
+    return best, worst
+
+
+def _write_rows(path, rows):
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["empty"],
+                           lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: f"{v:.6g}" if isinstance(v, float) else v for k, v in r.items()})
+
+
+def _write_matrix(path, M, rows, cols):
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["target\\source", *cols])
+        for name, line in zip(rows, M, strict=True):
+            w.writerow([name, *("" if np.isnan(v) else f"{v:.6g}" for v in line)])
