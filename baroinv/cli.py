@@ -142,12 +142,15 @@ def cmd_check(args) -> int:
 # ----------------------------------------------------------------------------- solve
 
 
-def solve_task(path, method, outdir, params_dict, config_dict, force, plot) -> TaskResult:
+def solve_task(path, method, outdir, params_dict, config_dict, force, plot,
+               calibration=None) -> TaskResult:
     """Solve one recording file; picklable, so it runs in worker processes and on Dask."""
-    return _solve_file(path, method, outdir, params_dict, config_dict, force, plot)
+    return _solve_file(path, method, outdir, params_dict, config_dict, force, plot,
+                       calibration)
 
 
-def _solve_file(path, method, outdir, params_dict, config_dict, force, plot) -> TaskResult:
+def _solve_file(path, method, outdir, params_dict, config_dict, force, plot,
+                calibration=None) -> TaskResult:
     from baroinv.estimators import registry
     from baroreflex.estimate import estimate_paths, write_estimate
 
@@ -161,8 +164,20 @@ def _solve_file(path, method, outdir, params_dict, config_dict, force, plot) -> 
     except RecordingError as err:
         return TaskResult(name, "failed", str(err))
     fn, cls, section = registry()[method]
-    est = fn(rec, params=Parameters.from_dict(params_dict),
-             config=from_mapping(cls, config_dict, f"[{section}] "))
+    params = Parameters.from_dict(params_dict)
+    cal_info = None
+    if calibration:
+        from baroreflex.calibration import Calibration, calibrate, read_cuff_file
+
+        cal = Calibration(calibration["mode"], calibration["window_s"])
+        ref = read_cuff_file(calibration["cuff"]) if calibration.get("cuff") else None
+        try:
+            params, cal_info = calibrate(rec, params, cal, reference=ref)
+        except ValueError as err:
+            return TaskResult(name, "failed", f"{path}: {err}")
+    est = fn(rec, params=params, config=from_mapping(cls, config_dict, f"[{section}] "))
+    if cal_info is not None:
+        est.extra["calibration"] = cal_info
     if not est.ok:
         return TaskResult(name, "failed", f"{path}: {est.message}")
     write_estimate(est, outdir, name)
@@ -200,9 +215,13 @@ def cmd_solve(args) -> int:
         method_table["verbose"] = True
     method_config(args.method, {section: method_table})  # validate before any work starts
     paths = collect_inputs(args.inputs)
+    calibration = None
+    if args.calibrate != "none" or args.bp_calibration:
+        calibration = {"mode": "bp" if args.bp_calibration else args.calibrate,
+                       "window_s": args.calibration_window, "cuff": args.bp_calibration}
     tasks = [
         (p.stem, (str(p), args.method, args.out, params.to_dict(), method_table,
-                  args.force, args.plot))
+                  args.force, args.plot, calibration))
         for p in paths
     ]
     jobs = 1 if args.verbose else args.jobs  # interleaved solver logs would be unreadable
@@ -213,6 +232,69 @@ def cmd_solve(args) -> int:
     print(summary.text())
     print(f"results in {args.out}")
     return EXIT_FAILED if summary.failures else EXIT_OK
+
+
+# ----------------------------------------------------------------------------- ingest
+
+
+def ingest_task(source: str, outdir: str, fs: float) -> TaskResult:
+    from baroreflex.atomic import write_text_atomic
+    from baroreflex.ingest import ingest
+    from baroreflex.readers import read_sources
+    from baroreflex.recording import write_recording_csv
+
+    done = []
+    for raw in read_sources(source):
+        rec, report = ingest(raw, fs)
+        write_recording_csv(rec, Path(outdir) / f"{rec.name}.csv")
+        write_text_atomic(Path(outdir) / f"{rec.name}.ingest.json",
+                          json.dumps(report, indent=2) + "\n")
+        done.append(report)
+    return TaskResult(Path(source).name, "done", "", {"reports": done})
+
+
+def cmd_ingest(args) -> int:
+    for s in args.sources:
+        if not Path(s).exists():
+            raise CLIError(f"{s}: no such file or folder")
+    from baroreflex.readers import list_sources
+
+    Path(args.out).mkdir(parents=True, exist_ok=True)
+    files = [str(f) for s in args.sources for f in list_sources(s)]
+    tasks = [(Path(f).name, (f, args.out, args.fs)) for f in files]
+    summary = run_batch(ingest_task, tasks, jobs=args.jobs, progress=not args.no_progress,
+                        desc="ingest")
+    reports = [r for res in summary.results for r in res.info.get("reports", [])]
+    print(f"{'recording':22} {'format':16} {'samples':>7} {'H p1-p99 bpm':>13} "
+          f"{'MAP range mmHg':>15} {'beats dropped':>13} {'vs recorder HR':>15}")
+    for r in reports:
+        dropped = (r.get("rejected_out_of_range", 0) + r.get("rejected_ectopic_or_missed", 0)
+                   + r.get("hr_rejected_implausible", 0))
+        agree = r.get("agreement_with_recorder_hr_bpm") or r.get(
+            "agreement_with_reference_beats_bpm")
+        p = r.get("P_range_mmHg")
+        p_text = f"{p[0]:.0f}-{p[1]:.0f}" if p else "-"
+        agree_text = f"{agree['median_abs_diff']:.2f} bpm" if agree else "-"
+        lo, hi = r["H_p1_p99_bpm"]
+        print(f"{r['name']:22} {r['format']:16} {r['samples']:7d} {lo:6.1f}-{hi:<6.1f} "
+              f"{p_text:>15} {dropped:13d} {agree_text:>15}")
+    print(summary.text())
+    return EXIT_FAILED if summary.failures else EXIT_OK
+
+
+# ----------------------------------------------------------------------------- validate-bp
+
+
+def cmd_validate_bp(args) -> int:
+    from comparisons.validate_bp import validate
+
+    config = load_config(args.config)
+    recs = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
+    rows = validate(recs, args.out, args.method, args.calibration_window, params_from(config))
+    if not rows:
+        raise CLIError("no input recording has a measured pressure (column P)")
+    print((Path(args.out) / "validation.md").read_text())
+    return EXIT_OK
 
 
 # ----------------------------------------------------------------------------- train
@@ -408,10 +490,39 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
     p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")
     p.add_argument("--weights", metavar="MODEL.pt", help="trained PIISNE checkpoint (piisne)")
+    p.add_argument("--calibrate", choices=["none", "rest", "bp"], default="none",
+                   help="per-recording H0/DeltaV: 'bp' from the measured P of the first "
+                   "--calibration-window seconds, 'rest' from the resting heart rate")
+    p.add_argument("--bp-calibration", metavar="FILE",
+                   help="cuff readings (CSV t,P) to calibrate H0 and DeltaV with")
+    p.add_argument("--calibration-window", type=float, default=60.0, help="seconds (60)")
     p.add_argument("--dask-scheduler", metavar="ADDRESS",
                    help="run the batch on a dask.distributed cluster (e.g. tcp://host:8786)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_solve)
+
+    p = sub.add_parser("ingest", help="turn real recordings into recording CSVs",
+                       description="Read LabChart/CRSIDLab MATLAB files, WFDB annotations, "
+                       "Empatica exports and beat-time CSVs; detect R peaks, reject ectopic "
+                       "beats, compute heart rate and beat-to-beat MAP on a uniform grid; "
+                       "write DIR/<name>.csv and DIR/<name>.ingest.json (what was dropped).")
+    p.add_argument("sources", nargs="+", metavar="SOURCE", help="files or folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--fs", type=float, default=5.0, help="output rate in Hz (default 5)")
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_ingest)
+
+    p = sub.add_parser("validate-bp", help="P_hat against measured MAP, with calibration",
+                       description="Calibrate H0 and DeltaV on the first seconds of measured "
+                       "MAP (or 3 cuff-like readings) and score P_hat on the rest, next to "
+                       "the nominal result and a constant predictor.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs with column P")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--method", choices=["algebraic", "ocp"], default="ocp")
+    p.add_argument("--calibration-window", type=float, default=60.0, help="seconds")
+    p.add_argument("--config", help="TOML file with [params]")
+    p.set_defaults(func=cmd_validate_bp)
 
     p = sub.add_parser("train", help="train the PIISNE neural estimator",
                        description="Train PIISNE on the first train_samples (7500) samples of "

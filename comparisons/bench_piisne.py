@@ -84,7 +84,7 @@ def cross(seeds, n_targets):
 
 
 def timing():
-    rec = next(generate(1, seed=53, config=replace(SIM, duration_s=1500)))
+    rec = next(generate(1, seed=53, config=replace(SIM, duration_s=2000)))
     m = PIISNE(PIISNEConfig()).fit(rec, progress=False)
     t = []
     for _ in range(10):

@@ -48,9 +48,11 @@ class OCPConfig:
         M_sdot [s^-1], M_Ydot [s^-3]: optional bounds on |ds/dt|, |dY/dt|.
         max_violation_s: data outside C_LI for longer than this is infeasible (no estimate);
             shorter runs are artefacts, given zero data weight and flagged.
-        misfit_sigmas, misfit_window_s: a fit whose running RMS residual (over
-            ``misfit_window_s``) exceeds ``misfit_sigmas`` sigma for longer than
-            ``max_violation_s`` is reported as the model failing to follow the data.
+        misfit_sigmas, misfit_min_bpm, misfit_window_s: a fit whose running RMS residual
+            (over ``misfit_window_s``) exceeds both ``misfit_sigmas`` sigma and
+            ``misfit_min_bpm`` for longer than ``max_violation_s`` is reported as the model
+            failing to follow the data (the bpm floor matters on smooth real data, where
+            sigma is small).
         window_samples, overlap_samples: recordings longer than ``window_samples`` are
             solved in overlapping windows, blended linearly over the overlap.
         max_iter, tol: IPOPT limits.
@@ -71,6 +73,7 @@ class OCPConfig:
     M_Ydot: float | None = None
     max_violation_s: float = 5.0
     misfit_sigmas: float = 3.0
+    misfit_min_bpm: float = 3.0
     misfit_window_s: float = 5.0
     window_samples: int = 12000
     overlap_samples: int = 1000

@@ -137,7 +137,8 @@ def estimate(
 
     residual = np.where(weights > 0, (stitched["H_bpm"] - f.H_despiked) / sigma, 0.0)
     misfits = [(a, b, rms) for a, b, rms in misfit_runs(t, residual, cfg.misfit_window_s,
-                                                         cfg.misfit_sigmas)
+                                                         max(cfg.misfit_sigmas,
+                                                             cfg.misfit_min_bpm / sigma))
                if t[b - 1] - t[a] > cfg.max_violation_s]
     if misfits:
         a, b, rms = max(misfits, key=lambda m: m[1] - m[0])
