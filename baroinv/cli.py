@@ -200,6 +200,10 @@ def cmd_solve(args) -> int:
         if args.method != "piisne":
             raise CLIError("--weights is for --method piisne")
         method_table["weights"] = str(Path(args.weights).resolve())
+    if args.gains:
+        if args.method != "smo":
+            raise CLIError("--gains is for --method smo")
+        method_table["gains_file"] = str(Path(args.gains).resolve())
     if args.method == "piisne" and not method_table.get("weights"):
         raise CLIError("--method piisne needs --weights MODEL.pt (train one with baroinv train)")
     if args.method == "piisne":
@@ -295,6 +299,41 @@ def cmd_validate_bp(args) -> int:
         raise CLIError("no input recording has a measured pressure (column P)")
     print((Path(args.out) / "validation.md").read_text())
     return EXIT_OK
+
+
+# ----------------------------------------------------------------------------- smo, compare
+
+
+def cmd_smo_calibrate(args) -> int:
+    from comparisons.smo import calibrate_gains, save_gains
+
+    config = load_config(args.config)
+    recs = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
+    gains, info = calibrate_gains(recs, params_from(config), maxiter=args.maxiter,
+                                  progress=lambda k, n: print(f"  generation {k}/{n}",
+                                                              flush=True))
+    save_gains(args.out, gains, info)
+    print(f"gains {gains.to_dict()}; mean H NRMSE {info['objective_mean_H_nrmse']:.4f} over "
+          f"{len(recs)} recordings ({info['seconds']:.1f} s); wrote {args.out}")
+    return EXIT_OK
+
+
+def cmd_compare(args) -> int:
+    from comparisons.benchmark import METHODS, compare
+
+    methods = tuple(m.strip() for m in args.methods.split(","))
+    unknown = set(methods) - set(METHODS)
+    if unknown:
+        raise CLIError(f"--methods: unknown method(s) {', '.join(sorted(unknown))}")
+    config = load_config(args.config)
+    recs = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
+    res = compare(recs, args.out, methods, weights=args.weights, gains=args.gains,
+                  params=params_from(config), jobs=args.jobs, progress=not args.no_progress,
+                  force=args.force)
+    report = (Path(args.out) / "report.md").read_text()
+    print(report.split("## Figures")[0])
+    print(f"report: {Path(args.out) / 'report.md'}")
+    return EXIT_FAILED if res["failures"] else EXIT_OK
 
 
 # ----------------------------------------------------------------------------- train
@@ -490,6 +529,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
     p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")
     p.add_argument("--weights", metavar="MODEL.pt", help="trained PIISNE checkpoint (piisne)")
+    p.add_argument("--gains", metavar="GAINS.json", help="SMO gains (smo; smo-calibrate)")
     p.add_argument("--calibrate", choices=["none", "rest", "bp"], default="none",
                    help="per-recording H0/DeltaV: 'bp' from the measured P of the first "
                    "--calibration-window seconds, 'rest' from the resting heart rate")
@@ -523,6 +563,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--calibration-window", type=float, default=60.0, help="seconds")
     p.add_argument("--config", help="TOML file with [params]")
     p.set_defaults(func=cmd_validate_bp)
+
+    p = sub.add_parser("smo-calibrate", help="calibrate the sliding-mode observer's gains",
+                       description="One set of SMO gains for all inputs, by bounded global "
+                       "optimisation (differential evolution) of the mean H NRMSE.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--out", required=True, metavar="GAINS.json")
+    p.add_argument("--maxiter", type=int, default=30, help="generations (default 30)")
+    p.add_argument("--config", help="TOML file with [params]")
+    p.set_defaults(func=cmd_smo_calibrate)
+
+    p = sub.add_parser("compare", help="every estimator on the same recordings, one report",
+                       description="Run the chosen estimators on every input and write "
+                       "metrics.csv, metrics.json, report.md and figures.")
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--methods", default="algebraic,ocp,piisne,smo")
+    p.add_argument("--weights", metavar="MODEL.pt",
+                   help="PIISNE checkpoint (default: train within each recording)")
+    p.add_argument("--gains", metavar="GAINS.json",
+                   help="SMO gains (default: calibrate on the inputs)")
+    p.add_argument("--config", help="TOML file with [params]")
+    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
+    p.add_argument("--force", action="store_true", help="recompute cached estimates")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("train", help="train the PIISNE neural estimator",
                        description="Train PIISNE on the first train_samples (7500) samples of "

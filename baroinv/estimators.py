@@ -10,6 +10,7 @@ from baroreflex import algebraic_inverse
 
 
 def registry() -> dict:
+    from comparisons import smo
     from inverse_ocp import problem as ocp_problem
     from inverse_ocp import solve as ocp_solve
     from neural import solve as piisne_solve
@@ -18,6 +19,7 @@ def registry() -> dict:
         "algebraic": (algebraic_inverse.estimate, algebraic_inverse.AlgebraicConfig, "algebraic"),
         "ocp": (ocp_solve.estimate, ocp_problem.OCPConfig, "ocp"),
         "piisne": (piisne_solve.estimate, piisne_solve.PIISNESolveConfig, "piisne"),
+        "smo": (smo.estimate, smo.SMOConfig, "smo"),
     }
 
 

@@ -1,0 +1,197 @@
+"""``baroinv compare``: every estimator on the same recordings, one report.
+
+All methods go through one interface, ``run_method(name, recording) -> Estimate``; the report
+code never special-cases a method. Results are cached per (method, recording) under
+``DIR/estimates/<method>/`` so a rerun resumes. PIISNE without ``--weights`` is trained
+within each recording on its first half and every method is then scored on the second half
+(the same samples for all); with ``--weights`` every method is scored on the whole recording
+(trimmed as in ``baroreflex.metrics``). The SMO without ``--gains`` is calibrated jointly on
+the inputs first.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from baroreflex.atomic import write_text_atomic
+from baroreflex.batch import TaskResult, run_batch
+from baroreflex.estimate import estimate_paths, read_estimate, write_estimate
+from baroreflex.metrics import score
+from baroreflex.parameters import Parameters
+from baroreflex.recording import Recording
+
+PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}  # PIISNE SMAPE
+METHODS = ("algebraic", "ocp", "piisne", "smo")
+
+
+def run_method(method: str, rec: Recording, setup: dict):
+    """The single call every method goes through."""
+    from baroinv.estimators import registry
+
+    if method == "piisne" and not setup.get("weights"):
+        from neural.estimator import PIISNE
+        from neural.train import PIISNEConfig
+
+        n = len(rec) // 2
+        model = PIISNE(PIISNEConfig(train_samples=n), setup["params"]).fit(
+            rec.slice(0, n), progress=False)
+        est = model.estimate(rec)
+        est.extra["train_seconds"] = model.info["seconds"]
+        est.seconds += model.info["seconds"]  # compute of this estimate includes training
+        return est
+    fn, cls, _ = registry()[method]
+    kw = {"weights": setup["weights"]} if method == "piisne" else (
+        {"gains_file": setup["gains"]} if method == "smo" else {})
+    return fn(rec, params=setup["params"], config=cls(**kw))
+
+
+def _task(method, rec, setup, outdir) -> TaskResult:
+    _, json_path = estimate_paths(outdir, rec.name)
+    if json_path.exists():
+        return TaskResult(f"{method}/{rec.name}", "skipped")
+    est = run_method(method, rec, setup)
+    if not est.ok:
+        return TaskResult(f"{method}/{rec.name}", "failed", est.message)
+    write_estimate(est, outdir, rec.name)
+    return TaskResult(f"{method}/{rec.name}", "done")
+
+
+def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=None,
+            jobs=2, progress=True, force=False) -> dict:
+    from comparisons import smo
+
+    p = params or Parameters()
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    gains_info = None
+    if "smo" in methods and not gains:
+        g, gains_info = smo.calibrate_gains(recordings, p)
+        gains = str(out / "smo_gains.json")
+        smo.save_gains(gains, g, gains_info)
+    setup = {"params": p, "weights": weights, "gains": gains}
+    tasks = []
+    for m in methods:
+        d = out / "estimates" / m
+        if force:
+            for f in d.glob("*"):
+                f.unlink()
+        tasks += [(f"{m}/{r.name}", (m, r, setup, d)) for r in recordings]
+    summary = run_batch(_task, tasks, jobs=jobs, progress=progress, desc="compare")
+    held_out = "piisne" in methods and not weights
+    rows = []
+    for m in methods:
+        for r in recordings:
+            d = out / "estimates" / m
+            if not estimate_paths(d, r.name)[1].exists():
+                rows.append({"method": m, "recording": r.name, "failed": True})
+                continue
+            est = read_estimate(d, r.name)
+            row = {"method": m, "recording": r.name, "failed": False,
+                   "seconds": est.seconds}
+            row |= _scores(r, est, held_out)
+            if m == "smo":
+                row |= smo.physiology_report(est, None if r.Psp is None else
+                                             np.interp(est.t, r.t, r.Psp))
+            rows.append(row)
+    result = {"rows": rows, "aggregate": _aggregate(rows, methods),
+              "failures": [{"task": f.name, "message": f.message} for f in summary.failures],
+              "smo_gains": json.loads(Path(gains).read_text()) if gains else None,
+              "scored_on": "second half (PIISNE trained on the first)" if held_out
+              else "whole recording (trimmed)"}
+    _write_outputs(out, recordings, methods, result)
+    return result
+
+
+def _scores(rec, est, held_out) -> dict:
+    out = {}
+    t = est.t
+    mask = t >= t[0] + (t[-1] - t[0]) / 2 if held_out else np.ones(t.size, bool)
+    for v in ("H", "P", "Psp"):
+        truth = getattr(rec, v)
+        if truth is None:
+            continue
+        s = score(t[mask], np.interp(t[mask], rec.t, truth), getattr(est, v)[mask])
+        for k in ("smape", "nrmse", "constant_smape", "constant_nrmse"):
+            out[f"{v}_{k}"] = s[k]
+    return out
+
+
+def _aggregate(rows, methods) -> dict:
+    agg = {}
+    keys = sorted({k for r in rows for k in r if k.endswith(("smape", "nrmse"))
+                   or k in ("seconds",) or k.startswith(("frac_", "Psp_total", "true_"))})
+    for m in list(methods) + ["constant"]:
+        src = [r for r in rows if r["method"] == (m if m != "constant" else methods[0])
+               and not r["failed"]]
+        a = {"n": len(src), "failed": sum(r["method"] == m and r["failed"] for r in rows)}
+        for k in keys:
+            if m == "constant":
+                if not k.startswith(tuple(f"{v}_constant" for v in ("H", "P", "Psp"))):
+                    continue
+                name = k.replace("_constant", "")
+            else:
+                if "constant" in k:
+                    continue
+                name = k
+            x = [r[k] for r in src if k in r]
+            if x:
+                a[name] = {"mean": float(np.mean(x)), "std": float(np.std(x))}
+        agg[m] = a
+    return agg
+
+
+def _cell(a, k):
+    return f"{a[k]['mean']:.4f} ± {a[k]['std']:.4f}" if k in a else "-"
+
+
+def _write_outputs(out, recordings, methods, result):
+    import csv
+
+    from baroreflex.atomic import atomic_path
+    from comparisons import compare_figures as figs
+
+    rows = result["rows"]
+    keys = sorted({k for r in rows for k in r})
+    keys = ["method", "recording"] + [k for k in keys if k not in ("method", "recording")]
+    with atomic_path(out / "metrics.csv") as tmp, open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=keys, lineterminator="\n")
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{r[k]:.6g}" if isinstance(r.get(k), float) else r.get(k, ""))
+                        for k in keys})
+    write_text_atomic(out / "metrics.json", json.dumps(result, indent=2) + "\n")
+    figures = figs.all_figures(out, recordings, methods, rows)
+    agg = result["aggregate"]
+    lines = ["# Estimator comparison", "",
+             f"{len(recordings)} recordings; scored on the {result['scored_on']}. SMAPE and "
+             "NRMSE as mean ± std over recordings; the paper's PIISNE row is its Table 3 "
+             "(simulated data, SMAPE).", "",
+             "| method | SMAPE H | SMAPE P | SMAPE P_sp | NRMSE H | NRMSE P | NRMSE P_sp | "
+             "seconds | failed |", "|---|---|---|---|---|---|---|---|---|"]
+    for m in list(methods) + ["constant"]:
+        a = agg[m]
+        lines.append(f"| {m} | " + " | ".join(_cell(a, f"{v}_{k}") for k in ("smape", "nrmse")
+                                                for v in ("H", "P", "Psp"))
+                     + f" | {_cell(a, 'seconds')} | {a.get('failed', 0)} |")
+    lines.append(f"| paper PIISNE (Table 3) | {PAPER_TABLE3['H']} | {PAPER_TABLE3['P']} | "
+                 f"{PAPER_TABLE3['Psp']} | - | - | - | - | - |")
+    if result["smo_gains"]:
+        g = result["smo_gains"]
+        a = agg.get("smo", {})
+        lines += ["", "## Sliding-mode observer", "",
+                  f"Gains (calibrated jointly, mean H NRMSE "
+                  f"{g.get('objective_mean_H_nrmse', float('nan')):.4f}): "
+                  + ", ".join(f"{k} = {v:.3g}" for k, v in g["gains"].items()), "",
+                  f"Fidelity on H: NRMSE {_cell(a, 'H_nrmse')}; P_sp NRMSE "
+                  f"{_cell(a, 'Psp_nrmse')}; P_sp total variation "
+                  f"{_cell(a, 'Psp_total_variation_per_min')} mmHg/min against "
+                  f"{_cell(a, 'true_total_variation_per_min')} in the truth; fraction of time "
+                  f"outside 40-200 mmHg {_cell(a, 'frac_Psp_outside_40_200')}."]
+    if result["failures"]:
+        lines += ["", "## Failures", ""] + [f"- {f['task']}: {f['message']}"
+                                            for f in result["failures"]]
+    lines += ["", "## Figures", ""] + [f"![{f.stem}]({f.name})" for f in figures]
+    write_text_atomic(out / "report.md", "\n".join(lines) + "\n")

@@ -1,0 +1,58 @@
+import json
+
+import numpy as np
+import pytest
+
+from baroreflex.synthetic import SyntheticConfig, generate
+from comparisons import smo
+from comparisons.benchmark import compare
+
+
+@pytest.fixture(scope="module")
+def recs():
+    return list(generate(3, seed=71, config=SyntheticConfig(duration_s=200, fs_hz=5,
+                                                            noise_bpm=1.0)))
+
+
+def test_observer_with_zero_injection_is_the_model(params):
+    """k = 0: the observer is an open-loop simulation from its initial state."""
+    from baroreflex.simulate import simulate
+
+    t = np.arange(0.0, 30.0, 0.2)
+    H = np.full((1, t.size), 80.0)
+    zero = np.array([[0.0, 0.0, 0.0, 1.0]])
+    errors = []
+    for sub in (10, 20, 40):
+        Hh, Ph, Uh = smo.run_observer(t, H, zero, params, substeps=sub)
+        assert np.all(Uh == 100.0)
+        tf = np.arange(0.0, t[-1] + 1e-9, 0.005)
+        ref = simulate(tf, np.full(tf.size, 100.0), params, x0=(Hh[0, 0, 0] / 60, Ph[0, 0, 0]))
+        errors.append(np.max(np.abs(Ph[0, 0] - ref.P[::40])))
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 1.8) & (ratios < 2.2)), ratios  # explicit Euler: first order
+
+
+def test_observer_tracks_heart_rate_and_gains_file_round_trips(recs, tmp_path):
+    gains, info = smo.calibrate_gains(recs, maxiter=4, popsize=6)
+    assert all(lo <= v <= hi for v, (lo, hi) in zip(
+        (gains.k_H, gains.k_P, gains.k_Psp, gains.phi_bpm), smo.BOUNDS.values(), strict=True))
+    est = smo.estimate(recs[0], config=gains)
+    assert est.metrics["H"]["nrmse"] < 0.5 * est.metrics["H"]["constant_nrmse"]
+    path = tmp_path / "g.json"
+    smo.save_gains(path, gains, info)
+    assert smo.load_gains(path) == gains
+    assert json.loads(path.read_text())["recordings"] == [r.name for r in recs]
+
+
+@pytest.mark.slow
+def test_compare_writes_every_file(recs, tmp_path):
+    res = compare(recs, tmp_path, methods=("algebraic", "smo"), jobs=1, progress=False)
+    for name in ("metrics.csv", "metrics.json", "report.md", "errors_nrmse.png",
+                 "accuracy_vs_compute.png", "smo_gains.json"):
+        assert (tmp_path / name).exists(), name
+    report = (tmp_path / "report.md").read_text()
+    assert "| algebraic |" in report and "| paper PIISNE (Table 3) |" in report
+    assert "Sliding-mode observer" in report and "![" in report
+    assert res["aggregate"]["algebraic"]["n"] == 3
+    again = compare(recs, tmp_path, methods=("algebraic",), jobs=1, progress=False)
+    assert again["aggregate"]["algebraic"]["n"] == 3  # resumed from the cached estimates
