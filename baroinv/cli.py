@@ -355,6 +355,8 @@ def cmd_train(args) -> int:
         cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "seed": args.seed})
     if args.no_li:
         cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "use_li_loss": False})
+    if args.transfer:
+        cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "virtual_points": 2000})
     recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
     model = PIISNE(cfg, params)
     try:
@@ -396,6 +398,8 @@ def cmd_cross_eval(args) -> int:
     cfg = from_mapping(PIISNEConfig, dict(config.get("piisne_train", {})), "[piisne_train] ")
     if args.ablate_li:
         cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "use_li_loss": False})
+    if args.transfer:
+        cfg = from_mapping(PIISNEConfig, {**_plain(cfg), "virtual_points": 2000})
     recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
     if len(recordings) < 2:
         raise CLIError("cross-eval needs at least two recordings")
@@ -599,6 +603,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="default Adam->L-BFGS recipe, or the paper's protocol verbatim")
     p.add_argument("--seed", type=int, help="random seed (default 0)")
     p.add_argument("--no-li", action="store_true", help="train without L_ID (ablation)")
+    p.add_argument("--transfer", action="store_true",
+                   help="for use on other subjects: add quasi-static virtual points over the "
+                   "reachable band (10/10 seeds transferred vs 8/10; less accurate in-subject)")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_train)
 
@@ -610,6 +617,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--config", help="TOML file ([params], [piisne_train])")
     p.add_argument("--ablate-li", action="store_true", help="train without L_ID (ablation)")
+    p.add_argument("--transfer", action="store_true", help="train with virtual points "
+                   "(see baroinv train --help)")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel trainings")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.set_defaults(func=cmd_cross_eval)

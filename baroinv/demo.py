@@ -1,15 +1,12 @@
-"""End-to-end demo: simulate -> check -> solve -> figures, then one real recording.
+"""End-to-end demo: simulate -> check -> every estimator -> report, then real recordings.
 
-Run with ``make demo``; results go to ``demo-output/``.
+Run with ``make demo`` (a few minutes on 2 cores); results go to ``demo-output/``.
 """
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
-
-import numpy as np
 
 from baroinv.cli import main as cli
 from baroreflex.data_paths import shared_data_dir
@@ -17,63 +14,50 @@ from baroreflex.data_paths import shared_data_dir
 OUT = Path("demo-output")
 
 
-def step(title: str, argv: list[str]) -> None:
+def step(title: str, argv: list[str], allow_failure: bool = False) -> int:
     print(f"\n=== {title}\n$ baroinv {' '.join(argv)}", flush=True)
     code = cli(argv)
-    if code != 0:
+    if code != 0 and not allow_failure:
         raise SystemExit(f"demo step failed ({title}), exit status {code}")
-
-
-def metrics_table(outdir: Path) -> None:
-    rows = [json.loads(p.read_text()) for p in sorted(outdir.glob("*.json"))]
-    print(f"\n{'':10} {'SMAPE P':>8} {'SMAPE Psp':>10} {'NRMSE P':>8} {'NRMSE Psp':>10}")
-    for label, key in (("estimate", ""), ("constant", "constant_")):
-        vals = [np.mean([r["metrics"][v][f"{key}{m}"] for r in rows])
-                for m in ("smape", "nrmse") for v in ("P", "Psp")]
-        print(f"{label:10} {vals[0]:8.4f} {vals[1]:10.4f} {vals[2]:8.4f} {vals[3]:10.4f}")
-    print(f"(mean over {len(rows)} recordings; compute {np.mean([r['seconds'] for r in rows]):.3f}"
-          " s per recording)")
-
-
-def real_recording() -> Path | None:
-    data = shared_data_dir()
-    if data is None:
-        print("\n(../shared/data is absent: skipping the real recording)")
-        return None
-    from baroreflex.readers import read_empatica_hr
-    from baroreflex.recording import write_recording_csv
-
-    rec = read_empatica_hr(data / "stress_predict" / "S02" / "HR.csv", name="stress_S02")
-    path = OUT / "real" / "stress_S02.csv"
-    write_recording_csv(rec, path)
-    print(f"\nconverted {rec.metadata['source']} (Empatica E4 wrist HR, {rec.duration / 60:.0f} "
-          f"min) to {path}")
-    return path
+    return code
 
 
 def main() -> int:
     sim = OUT / "simulated"
     step("simulate 4 recordings (600 s at 5 Hz, 1 bpm white noise)",
          ["simulate", "--n", "4", "--seed", "1", "--duration", "600", "--fs", "5",
-          "--noise-bpm", "1", "--out", str(sim)])
+          "--noise-bpm", "1", "--out", str(sim), "--no-progress"])
     step("left-invertibility check", ["check", str(sim / "sim_1_0000.csv")])
-    step("algebraic left-inverse on every recording",
-         ["solve", str(sim), "--method", "algebraic", "--out", str(OUT / "algebraic"),
-          "--plot", "--force"])
-    metrics_table(OUT / "algebraic")
+    step("inverse OCP (IPOPT) on every recording, with figures",
+         ["solve", str(sim), "--method", "ocp", "--out", str(OUT / "ocp"), "--plot"])
+    step("train PIISNE on one recording", ["train", str(sim / "sim_1_0000.csv"), "--out",
+                                           str(OUT / "piisne.pt"), "--no-progress"])
+    step("compare algebraic, OCP, PIISNE (trained above) and the sliding-mode observer",
+         ["compare", str(sim), "--out", str(OUT / "compare"), "--weights",
+          str(OUT / "piisne.pt"), "--no-progress"])
 
-    real = real_recording()
-    if real is not None:
-        cli(["check", str(real)])
-        step("algebraic left-inverse on the real recording",
-             ["solve", str(real), "--method", "algebraic", "--out", str(OUT / "real"),
-              "--plot", "--force"])
-        print("note: with nominal parameters a resting heart rate of 60-75 bpm sits near the "
-              "saturated end of the baroreflex (s ~ 0.9), so absolute P and P_sp levels of real "
-              "data are only as good as H0 and DeltaV (see README, 'Identifiability').")
+    data = shared_data_dir()
+    if data is None:
+        print("\n(../shared/data is absent: skipping the real recordings)")
+    else:
+        real = OUT / "real"
+        step("ingest real recordings: ECG + finger BP (CVES) and wrist heart rate (Empatica)",
+             ["ingest", str(data / "cves_crsidlab" / "c0154.mat"),
+              str(data / "stress_predict" / "S02"), "--out", str(real), "--no-progress"])
+        step("check the real recordings against the model's reachable band",
+             ["check", str(real)])
+        step("OCP on the CVES recording, H0 and DeltaV calibrated on its first 60 s of MAP",
+             ["solve", str(real / "cves_c0154.csv"), "--method", "ocp", "--calibrate", "bp",
+              "--out", str(real / "ocp"), "--plot"])
+        step("OCP on the wrist recording, H0 from its resting heart rate (no pressure)",
+             ["solve", str(real / "S02.csv"), "--method", "ocp", "--calibrate", "rest",
+              "--out", str(real / "ocp"), "--plot"], allow_failure=True)
+        step("P_hat against the measured MAP", ["validate-bp", str(real / "cves_c0154.csv"),
+                                               "--out", str(real / "validation")])
 
-    print(f"\nDone. Results: {OUT.resolve()}")
-    print(f"  figures: {OUT / 'algebraic'}/*.png" + (f", {OUT / 'real'}/*.png" if real else ""))
+    print(f"\nDone. Results in {OUT.resolve()}:")
+    print(f"  {OUT / 'compare' / 'report.md'} (tables and figures of every estimator)")
+    print(f"  {OUT / 'ocp'}/*.png, {OUT / 'real'}/ocp/*.png (reconstructions)")
     return 0
 
 
