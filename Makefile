@@ -21,6 +21,8 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m comparisons.bench_algebraic
+	$(PY) -m comparisons.bench_ocp
+	$(PY) -m comparisons.bench_piisne
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache
