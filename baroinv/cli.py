@@ -485,6 +485,20 @@ def stability_text(s: dict) -> str:
 # ----------------------------------------------------------------------------- parser
 
 
+def _inputs(p, help_text: str = "recording CSVs or folders"):
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help=help_text)
+
+
+def _progress_option(p):
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+
+
+def _batch_options(p, jobs_help: str):
+    p.add_argument("--jobs", type=int, default=default_jobs(), help=f"{jobs_help} "
+                   "(default: all cores)")
+    _progress_option(p)
+
+
 def build_parser() -> argparse.ArgumentParser:
     from baroinv.estimators import method_names
 
@@ -509,13 +523,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--ectopic-rate", type=float, default=0.0,
                    help="fraction of beats with a 15-30 bpm ectopic spike")
     p.add_argument("--config", help="TOML file with a [params] table")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _progress_option(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("check", help="print the left-invertibility report of recordings",
                        description="For each recording: fractions of samples violating C_LI "
                        "and A_stab, the longest violating run, and the reachable H band.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--config", help="TOML file ([params], [algebraic.preprocess], "
                    "[algebraic.margins])")
     p.set_defaults(func=cmd_check)
@@ -523,7 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("solve", help="reconstruct P and P_sp for recordings",
                        description="Write <name>.csv (t,H,P,Psp,s,Y,D,flags) and <name>.json "
                        "(diagnostics, metrics) for every input recording.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--method", choices=method_names(), default="algebraic")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--config", help="TOML file ([params] and a table named after the method)")
@@ -542,7 +556,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--calibration-window", type=float, default=60.0, help="seconds (60)")
     p.add_argument("--dask-scheduler", metavar="ADDRESS",
                    help="run the batch on a dask.distributed cluster (e.g. tcp://host:8786)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _progress_option(p)
     p.set_defaults(func=cmd_solve)
 
     p = sub.add_parser("ingest", help="turn real recordings into recording CSVs",
@@ -553,8 +567,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("sources", nargs="+", metavar="SOURCE", help="files or folders")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--fs", type=float, default=5.0, help="output rate in Hz (default 5)")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _batch_options(p, "parallel processes")
     p.set_defaults(func=cmd_ingest)
 
     p = sub.add_parser("validate-bp", help="P_hat against measured MAP, with calibration",
@@ -571,7 +584,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("smo-calibrate", help="calibrate the sliding-mode observer's gains",
                        description="One set of SMO gains for all inputs, by bounded global "
                        "optimisation (differential evolution) of the mean H NRMSE.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--out", required=True, metavar="GAINS.json")
     p.add_argument("--maxiter", type=int, default=30, help="generations (default 30)")
     p.add_argument("--config", help="TOML file with [params]")
@@ -580,7 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="every estimator on the same recordings, one report",
                        description="Run the chosen estimators on every input and write "
                        "metrics.csv, metrics.json, report.md and figures.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--methods", default="algebraic,ocp,piisne,smo")
     p.add_argument("--weights", metavar="MODEL.pt",
@@ -590,13 +603,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="TOML file with [params]")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
     p.add_argument("--force", action="store_true", help="recompute cached estimates")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _progress_option(p)
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("train", help="train the PIISNE neural estimator",
                        description="Train PIISNE on the first train_samples (7500) samples of "
                        "each recording and write one checkpoint file.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--out", required=True, metavar="MODEL.pt", help="checkpoint to write")
     p.add_argument("--config", help="TOML file ([params], [piisne_train])")
     p.add_argument("--recipe", choices=["adam_lbfgs", "paper"], default="adam_lbfgs",
@@ -606,21 +619,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--transfer", action="store_true",
                    help="for use on other subjects: add quasi-static virtual points over the "
                    "reachable band (10/10 seeds transferred vs 8/10; less accurate in-subject)")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _progress_option(p)
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("cross-eval", help="train one PIISNE per recording, test on all",
                        description="Cross-subject study: one model per recording (source), "
                        "evaluated on every recording (target); matrices, heatmaps, violins, "
                        "best/worst off-diagonal cases.")
-    p.add_argument("inputs", nargs="+", metavar="INPUT", help="recording CSVs or folders")
+    _inputs(p)
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--config", help="TOML file ([params], [piisne_train])")
     p.add_argument("--ablate-li", action="store_true", help="train without L_ID (ablation)")
     p.add_argument("--transfer", action="store_true", help="train with virtual points "
                    "(see baroinv train --help)")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel trainings")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    _batch_options(p, "parallel trainings")
     p.set_defaults(func=cmd_cross_eval)
 
     p = sub.add_parser("stability", help="stability constant C_H: sweep, sensitivity, check",
