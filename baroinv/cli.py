@@ -329,7 +329,8 @@ def cmd_compare(args) -> int:
     recs = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
     res = compare(recs, args.out, methods, weights=args.weights, gains=args.gains,
                   params=params_from(config), jobs=args.jobs, progress=not args.no_progress,
-                  force=args.force)
+                  force=args.force, calibrate=args.calibrate,
+                  calibration_window=args.calibration_window)
     report = (Path(args.out) / "report.md").read_text()
     print(report.split("## Figures")[0])
     print(f"report: {Path(args.out) / 'report.md'}")
@@ -603,6 +604,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", help="TOML file with [params]")
     p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
     p.add_argument("--force", action="store_true", help="recompute cached estimates")
+    p.add_argument("--calibrate", action="store_true", help="calibrate H0, DeltaV per "
+                   "recording (from measured P where present, else the resting heart rate)")
+    p.add_argument("--calibration-window", type=float, default=60.0, help="seconds (60)")
     _progress_option(p)
     p.set_defaults(func=cmd_compare)
 

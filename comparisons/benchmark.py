@@ -27,9 +27,22 @@ PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}
 METHODS = ("algebraic", "ocp", "piisne", "smo")
 
 
+def recording_params(rec: Recording, setup: dict) -> Parameters:
+    """Model parameters for ``rec``: nominal, or calibrated (bp where the recording has a
+    measured P, else rest) when ``setup["calibrate"]`` is set."""
+    if not setup.get("calibrate"):
+        return setup["params"]
+    from baroreflex.calibration import Calibration, calibrate
+
+    mode = "bp" if rec.P is not None else "rest"
+    return calibrate(rec, setup["params"], Calibration(mode, setup["calibration_window"]))[0]
+
+
 def run_method(method: str, rec: Recording, setup: dict):
     """The single call every method goes through."""
     from baroinv.estimators import registry
+
+    setup = {**setup, "params": recording_params(rec, setup)}
 
     if method == "piisne" and not setup.get("weights"):
         from neural.estimator import PIISNE
@@ -60,7 +73,8 @@ def _task(method, rec, setup, outdir) -> TaskResult:
 
 
 def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=None,
-            jobs=2, progress=True, force=False) -> dict:
+            jobs=2, progress=True, force=False, calibrate: bool = False,
+            calibration_window: float = 60.0) -> dict:
     from comparisons import smo
 
     p = params or Parameters()
@@ -71,7 +85,8 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
         g, gains_info = smo.calibrate_gains(recordings, p)
         gains = str(out / "smo_gains.json")
         smo.save_gains(gains, g, gains_info)
-    setup = {"params": p, "weights": weights, "gains": gains}
+    setup = {"params": p, "weights": weights, "gains": gains, "calibrate": calibrate,
+             "calibration_window": calibration_window}
     tasks = []
     for m in methods:
         d = out / "estimates" / m
@@ -91,12 +106,15 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
             est = read_estimate(d, r.name)
             row = {"method": m, "recording": r.name, "failed": False,
                    "seconds": est.seconds}
-            row |= _scores(r, est, held_out)
+            row |= _scores(r, est, held_out, calibration_window if calibrate else 0.0)
             if m == "smo":
                 row |= smo.physiology_report(est, None if r.Psp is None else
                                              np.interp(est.t, r.t, r.Psp))
             rows.append(row)
     result = {"rows": rows, "aggregate": _aggregate(rows, methods),
+              "calibration": (f"H0, DeltaV per recording: bp on the first "
+                              f"{calibration_window:g} s of measured P where present, else rest"
+                              if calibrate else "none (nominal parameters)"),
               "failures": [{"task": f.name, "message": f.message} for f in summary.failures],
               "smo_gains": json.loads(Path(gains).read_text()) if gains else None,
               "scored_on": "second half (PIISNE trained on the first)" if held_out
@@ -105,10 +123,11 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
     return result
 
 
-def _scores(rec, est, held_out) -> dict:
+def _scores(rec, est, held_out, skip_s: float = 0.0) -> dict:
     out = {}
     t = est.t
     mask = t >= t[0] + (t[-1] - t[0]) / 2 if held_out else np.ones(t.size, bool)
+    mask &= t >= t[0] + skip_s  # never score the calibration window
     for v in ("H", "P", "Psp"):
         truth = getattr(rec, v)
         if truth is None:
@@ -166,7 +185,8 @@ def _write_outputs(out, recordings, methods, result):
     figures = figs.all_figures(out, recordings, methods, rows)
     agg = result["aggregate"]
     lines = ["# Estimator comparison", "",
-             f"{len(recordings)} recordings; scored on the {result['scored_on']}. SMAPE and "
+             f"{len(recordings)} recordings; scored on the {result['scored_on']}; calibration: "
+             f"{result['calibration']}. SMAPE and "
              "NRMSE as mean ± std over recordings; the paper's PIISNE row is its Table 3 "
              "(simulated data, SMAPE).", "",
              "| method | SMAPE H | SMAPE P | SMAPE P_sp | NRMSE H | NRMSE P | NRMSE P_sp | "
