@@ -40,7 +40,8 @@ def accuracy_table(recs, title):
         for m in ("smape", "nrmse"):
             for v in ("P", "Psp"):
                 x = [s[v][key + m] for s in scores]
-                cells.append(f"{np.mean(x):.4f} ± {np.std(x):.4f}")
+                cells.append(f"{np.mean(x):.2e} ± {np.std(x):.1e}" if np.mean(x) < 1e-3
+                             else f"{np.mean(x):.4f} ± {np.std(x):.4f}")
         print(f"{label:22} " + " ".join(f"{c:>16}" for c in cells))
 
 
