@@ -131,8 +131,11 @@ def scaling(sizes):
           f"{'iters':>6} {'peak RSS MB':>11} {'NRMSE Psp':>9}")
     with tempfile.TemporaryDirectory() as tmp:
         for N in sizes:
-            rec = next(generate(1, seed=4, config=SyntheticConfig(duration_s=(N - 1) / 5.0,
-                                                                  fs_hz=5.0, noise_bpm=1.0)))
+            # a coarser simulation step keeps the 200 000-sample input quick to make
+            # (RK4 at 50 ms is still accurate to ~1e-7; only the solver is timed here)
+            rec = next(generate(1, seed=4, config=SyntheticConfig(
+                duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0,
+                dt_sim_s=0.05 if N > 50000 else 0.005)))
             path = f"{tmp}/n{N}.csv"
             write_recording_csv(rec, path)
             out = subprocess.run([sys.executable, "-m", "comparisons.bench_ocp", "--one-size",
