@@ -27,22 +27,19 @@ PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}
 METHODS = ("algebraic", "ocp", "piisne", "smo")
 
 
-def recording_params(rec: Recording, setup: dict) -> Parameters:
-    """Model parameters for ``rec``: nominal, or calibrated (bp where the recording has a
-    measured P, else rest) when ``setup["calibrate"]`` is set."""
-    if not setup.get("calibrate"):
-        return setup["params"]
+def recording_params(rec: Recording, params: Parameters, window_s: float) -> Parameters:
+    """Calibrated parameters for ``rec``: bp where it has a measured P, else rest."""
     from baroreflex.calibration import Calibration, calibrate
 
     mode = "bp" if rec.P is not None else "rest"
-    return calibrate(rec, setup["params"], Calibration(mode, setup["calibration_window"]))[0]
+    return calibrate(rec, params, Calibration(mode, window_s))[0]
 
 
 def run_method(method: str, rec: Recording, setup: dict):
     """The single call every method goes through."""
     from baroinv.estimators import registry
 
-    setup = {**setup, "params": recording_params(rec, setup)}
+    setup = {**setup, "params": setup["params_by_recording"].get(rec.name, setup["params"])}
 
     if method == "piisne" and not setup.get("weights"):
         from neural.estimator import PIISNE
@@ -85,8 +82,10 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
         g, gains_info = smo.calibrate_gains(recordings, p)
         gains = str(out / "smo_gains.json")
         smo.save_gains(gains, g, gains_info)
-    setup = {"params": p, "weights": weights, "gains": gains, "calibrate": calibrate,
-             "calibration_window": calibration_window}
+    by_recording = ({r.name: recording_params(r, p, calibration_window) for r in recordings}
+                    if calibrate else {})  # once per recording, shared by every method
+    setup = {"params": p, "weights": weights, "gains": gains,
+             "params_by_recording": by_recording}
     tasks = []
     for m in methods:
         d = out / "estimates" / m
