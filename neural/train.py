@@ -112,9 +112,14 @@ class PIISNEConfig:
 
 
 def pick_device(name: str) -> torch.device:
+    """"auto" (CUDA when present, else CPU), "cpu", or "cuda[:k]" (must be available)."""
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(name)
+    device = torch.device(name)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device {name!r} requested but this torch sees no CUDA device; "
+                         "use 'auto' or 'cpu'")
+    return device
 
 
 def _tensors(inp: Inputs, device):

@@ -152,3 +152,13 @@ def test_cli_train_and_solve(trained, tmp_path, capsys):
     assert main(["solve", str(csv), "--method", "piisne", "--weights", str(bad), "--out",
                  str(out)]) == 1
     assert "not a readable checkpoint" in capsys.readouterr().err
+
+
+def test_device_choice():
+    from neural.train import pick_device
+
+    assert pick_device("cpu").type == "cpu"
+    assert pick_device("auto").type == ("cuda" if torch.cuda.is_available() else "cpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(ValueError, match="no CUDA device"):
+            pick_device("cuda")
