@@ -319,10 +319,10 @@ def cmd_smo_calibrate(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from comparisons.benchmark import METHODS, compare
+    from comparisons.benchmark import ABLATION, METHODS, compare
 
     methods = tuple(m.strip() for m in args.methods.split(","))
-    unknown = set(methods) - set(METHODS)
+    unknown = set(methods) - set(METHODS) - {ABLATION}
     if unknown:
         raise CLIError(f"--methods: unknown method(s) {', '.join(sorted(unknown))}")
     config = load_config(args.config)
@@ -596,7 +596,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "metrics.csv, metrics.json, report.md and figures.")
     _inputs(p)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--methods", default="algebraic,ocp,piisne,smo")
+    p.add_argument("--methods", default="algebraic,ocp,piisne,smo",
+                   help="comma-separated; add piisne_no_li for the L_ID ablation section")
     p.add_argument("--weights", metavar="MODEL.pt",
                    help="PIISNE checkpoint (default: train within each recording)")
     p.add_argument("--gains", metavar="GAINS.json",

@@ -25,6 +25,8 @@ from baroreflex.recording import Recording
 
 PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}  # PIISNE SMAPE
 METHODS = ("algebraic", "ocp", "piisne", "smo")
+#: Optional: PIISNE trained without L_ID (the ablation of paper section IX.A).
+ABLATION = "piisne_no_li"
 
 
 def recording_params(rec: Recording, params: Parameters, window_s: float) -> Parameters:
@@ -41,13 +43,16 @@ def run_method(method: str, rec: Recording, setup: dict):
 
     setup = {**setup, "params": setup["params_by_recording"].get(rec.name, setup["params"])}
 
-    if method == "piisne" and not setup.get("weights"):
+    if method == ABLATION or (method == "piisne" and not setup.get("weights")):
         from neural.estimator import PIISNE
-        from neural.train import PIISNEConfig
+        from neural.train import PIISNEConfig, TrainingCollapsed
 
         n = len(rec) // 2
-        model = PIISNE(PIISNEConfig(train_samples=n), setup["params"]).fit(
-            rec.slice(0, n), progress=False)
+        cfg = PIISNEConfig(train_samples=n, use_li_loss=method != ABLATION)
+        try:
+            model = PIISNE(cfg, setup["params"]).fit(rec.slice(0, n), progress=False)
+        except TrainingCollapsed as err:
+            raise ValueError(f"{rec.name}: {err}") from None
         est = model.estimate(rec)
         est.extra["train_seconds"] = model.info["seconds"]
         est.seconds += model.info["seconds"]  # compute of this estimate includes training
@@ -94,7 +99,7 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
                 f.unlink()
         tasks += [(f"{m}/{r.name}", (m, r, setup, d)) for r in recordings]
     summary = run_batch(_task, tasks, jobs=jobs, progress=progress, desc="compare")
-    held_out = "piisne" in methods and not weights
+    held_out = ABLATION in methods or ("piisne" in methods and not weights)
     rows = []
     for m in methods:
         for r in recordings:
@@ -116,6 +121,7 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
                               if calibrate else "none (nominal parameters)"),
               "failures": [{"task": f.name, "message": f.message} for f in summary.failures],
               "smo_gains": json.loads(Path(gains).read_text()) if gains else None,
+              "weights": weights,
               "scored_on": "second half (PIISNE trained on the first)" if held_out
               else "whole recording (trimmed)"}
     _write_outputs(out, recordings, methods, result)
@@ -209,6 +215,18 @@ def _write_outputs(out, recordings, methods, result):
                   f"{_cell(a, 'Psp_total_variation_per_min')} mmHg/min against "
                   f"{_cell(a, 'true_total_variation_per_min')} in the truth; fraction of time "
                   f"outside 40-200 mmHg {_cell(a, 'frac_Psp_outside_40_200')}."]
+    if ABLATION in methods and "piisne" in methods:
+        a, b = agg["piisne"], agg[ABLATION]
+        lines += ["", "## Ablation: PIISNE with and without L_ID", "",
+                  "Both trained within each recording on its first half"
+                  + (" (the with-L_ID row uses --weights instead)" if result.get("weights")
+                     else "") + "; collapsed runs count as failures.", "",
+                  "| variant | failed / collapsed | SMAPE H | SMAPE P | SMAPE P_sp | NRMSE P_sp |",
+                  "|---|---|---|---|---|---|"]
+        for label, x in (("with L_ID", a), ("without L_ID", b)):
+            lines.append(f"| {label} | {x.get('failed', 0)} | {_cell(x, 'H_smape')} | "
+                         f"{_cell(x, 'P_smape')} | {_cell(x, 'Psp_smape')} | "
+                         f"{_cell(x, 'Psp_nrmse')} |")
     if result["failures"]:
         lines += ["", "## Failures", ""] + [f"- {f['task']}: {f['message']}"
                                             for f in result["failures"]]

@@ -56,3 +56,12 @@ def test_compare_writes_every_file(recs, tmp_path):
     assert res["aggregate"]["algebraic"]["n"] == 3
     again = compare(recs, tmp_path, methods=("algebraic",), jobs=1, progress=False)
     assert again["aggregate"]["algebraic"]["n"] == 3  # resumed from the cached estimates
+
+
+def test_ablation_variant_trains_without_the_li_loss(recs, params):
+    from comparisons.benchmark import ABLATION, run_method
+
+    est = run_method(ABLATION, recs[0], {"params": params, "weights": None, "gains": None,
+                                         "params_by_recording": {}})
+    assert est.config["use_li_loss"] is False and est.method == "piisne"
+    assert est.extra["train_seconds"] > 0

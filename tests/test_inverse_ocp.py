@@ -158,3 +158,14 @@ def test_config_validation():
         OCPConfig(scheme="radau", degree=5)
     with pytest.raises(ValueError):
         OCPConfig(window_samples=100, overlap_samples=60)
+
+
+def test_optional_boundedness_constraints_hold(params, noisy_300s):
+    """|ds/dt| <= M_sdot and |dY/dt| <= M_Ydot at the collocation points, when asked for."""
+    free = estimate(noisy_300s[0], params)
+    dt = free.t[1] - free.t[0]
+    M = 0.5 * np.abs(np.diff(free.s) / dt).max()  # binds: half of what the free fit uses
+    est = estimate(noisy_300s[0], params, OCPConfig(M_sdot=M, M_Ydot=1.0))
+    assert est.ok, est.message
+    assert np.abs(np.diff(est.s) / dt).max() <= M * (1 + 1e-6)
+    assert np.abs(np.diff(est.Y) / dt).max() <= 1.0 + 1e-6
