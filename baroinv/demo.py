@@ -1,6 +1,6 @@
 """End-to-end demo: simulate -> check -> every estimator -> report, then real recordings.
 
-Run with ``make demo`` (a few minutes on 2 cores); results go to ``demo-output/``.
+Run with ``make demo`` (about 1.5 minutes on 2 cores); results go to ``demo-output/``.
 """
 
 from __future__ import annotations
@@ -30,8 +30,9 @@ def main() -> int:
     step("left-invertibility check", ["check", str(sim / "sim_1_0000.csv")])
     step("inverse OCP (IPOPT) on every recording, with figures",
          ["solve", str(sim), "--method", "ocp", "--out", str(OUT / "ocp"), "--plot"])
-    step("train PIISNE on one recording", ["train", str(sim / "sim_1_0000.csv"), "--out",
-                                           str(OUT / "piisne.pt"), "--no-progress"])
+    step("train PIISNE on one recording, for use on the others (--transfer)",
+         ["train", str(sim / "sim_1_0000.csv"), "--out", str(OUT / "piisne.pt"), "--transfer",
+          "--no-progress"])
     step("compare algebraic, OCP, PIISNE (trained above) and the sliding-mode observer",
          ["compare", str(sim), "--out", str(OUT / "compare"), "--weights",
           str(OUT / "piisne.pt"), "--no-progress"])
@@ -49,9 +50,13 @@ def main() -> int:
         step("OCP on the CVES recording, H0 and DeltaV calibrated on its first 60 s of MAP",
              ["solve", str(real / "cves_c0154.csv"), "--method", "ocp", "--calibrate", "bp",
               "--out", str(real / "ocp"), "--plot"])
-        step("OCP on the wrist recording, H0 from its resting heart rate (no pressure)",
-             ["solve", str(real / "S02.csv"), "--method", "ocp", "--calibrate", "rest",
-              "--out", str(real / "ocp"), "--plot"], allow_failure=True)
+        code = step("OCP on the wrist recording, H0 from its resting heart rate (no pressure)",
+                    ["solve", str(real / "S02.csv"), "--method", "ocp", "--calibrate", "rest",
+                     "--out", str(real / "ocp"), "--plot"], allow_failure=True)
+        if code != 0:
+            print("(expected: this subject's heart rate leaves the 70 bpm wide band the model "
+                  "can hold for over two minutes; the OCP says where and writes no estimate. "
+                  "`baroinv solve --method algebraic` would return a flagged estimate.)")
         step("P_hat against the measured MAP", ["validate-bp", str(real / "cves_c0154.csv"),
                                                "--out", str(real / "validation")])
 
