@@ -145,12 +145,6 @@ def cmd_check(args) -> int:
 def solve_task(path, method, outdir, params_dict, config_dict, force, plot,
                calibration=None) -> TaskResult:
     """Solve one recording file; picklable, so it runs in worker processes and on Dask."""
-    return _solve_file(path, method, outdir, params_dict, config_dict, force, plot,
-                       calibration)
-
-
-def _solve_file(path, method, outdir, params_dict, config_dict, force, plot,
-                calibration=None) -> TaskResult:
     from baroinv.estimators import registry
     from baroreflex.estimate import estimate_paths, write_estimate
 
@@ -452,6 +446,7 @@ def cmd_stability(args) -> int:
 
 def stability_text(s: dict) -> str:
     g, op, e, b = s["grid_min"], s["operating_point"], s["empirical"], s["bounds"]
+    bT = Parameters.from_dict(s["params"]).b * b["T"]
     sens = "; ".join(
         f"({r['eps_sat']:.3g}, {r['eps_deg']:.3g}): "
         + ", ".join(f"{k} {r[k]:+.2f}" for k in ("U", "M_Ydot", "M_sdot", "T"))
@@ -465,7 +460,7 @@ def stability_text(s: dict) -> str:
         f"{g['eps_sat']:.3g}, eps_deg = {g['eps_deg']:.3g}; maximum log10 C_H = "
         f"{s['grid_max_log10']:.2f}",
         f"  A_stab empty in {s['empty_cells']} of {s['cells']} cells (eps_deg above max |D|)",
-        f"  |b| T alone = {32.258 * b['T']:.0f}: log10 C_H >= {np.log10(32.258 * b['T']):.2f} "
+        f"  |b| T alone = {bT:.0f}: log10 C_H >= {np.log10(bT):.2f} "
         "everywhere; the paper's -0.08 matches T in normalised time: T = 40/7500 gives "
         f"log10 C_H min = {s['normalised_time_check']['log10_C_H_min']:.3f}",
         f"  Spearman rho of log10 C_H with the bounds at (eps_sat, eps_deg): {sens}",

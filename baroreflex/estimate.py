@@ -22,8 +22,6 @@ from baroreflex.atomic import atomic_path, write_text_atomic
 FLAG_OUTSIDE_CLI = 1
 FLAG_OUTSIDE_A_STAB = 2
 FLAG_DESPIKED = 4
-FLAG_NAMES = {FLAG_OUTSIDE_CLI: "outside_CLI", FLAG_OUTSIDE_A_STAB: "outside_A_stab",
-              FLAG_DESPIKED: "despiked"}
 
 STATUS_SUCCESS = "success"
 STATUS_FLAGGED = "success_with_flags"

@@ -26,7 +26,7 @@ from scipy.stats import spearmanr
 from baroreflex.atomic import atomic_path
 from baroreflex.left_inverse import D as D_of
 from baroreflex.left_inverse import Y_of
-from baroreflex.model import baroreflex_activation, rates
+from baroreflex.model import baroreflex_activation, pressure_decay_rate, rates
 from baroreflex.parameters import Parameters
 from baroreflex.simulate import simulate
 from baroreflex.stability import (
@@ -178,8 +178,6 @@ def empirical_pairs(grid, cfg: StudyConfig, p: Parameters) -> list[dict]:
     amp = 10 ** rng.uniform(-2, 1, n)[:, None]  # 0.01 .. 10 mmHg
     pert = amp * ramp * np.sin(2 * np.pi * t[None] / rng.uniform(1, 20, n)[:, None])
     P0 = base[:, 0] + rng.uniform(-15, 15, n)
-    from baroreflex.model import pressure_decay_rate
-
     s0 = baroreflex_activation(P0, base[:, 0], p)
     H0 = pressure_decay_rate(s0, p) * P0 / p.b  # P starts at its own steady state
     both = simulate(t, np.vstack([base, base + pert]), p, x0=(np.r_[H0, H0], np.r_[P0, P0]))

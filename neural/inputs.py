@@ -42,11 +42,14 @@ def filtered(rec: Recording, pre: PreprocessConfig, window_s: float):
     return filter_heart_rate(rec, replace(pre, savgol_window_s=window_s))
 
 
-def normalisation_from(rec: Recording, pre: PreprocessConfig, window_s: float) -> Normalisation:
-    f = filtered(rec, pre, window_s)
-    H = 60.0 * f.H
-    return Normalisation(float(H.mean()), float(max(H.std(), 1e-3)), float(f.t[0]),
-                         float(max(f.t[-1] - f.t[0], 1e-9)))
+def normalisation_from(recs: list[Recording], pre: PreprocessConfig,
+                       window_s: float) -> Normalisation:
+    """Mean and std of the filtered H pooled over ``recs``; time span of the first."""
+    fs = [filtered(r, pre, window_s) for r in recs]
+    H = 60.0 * np.concatenate([f.H for f in fs])
+    t = fs[0].t
+    return Normalisation(float(H.mean()), float(max(H.std(), 1e-3)), float(t[0]),
+                         float(max(t[-1] - t[0], 1e-9)))
 
 
 def make_inputs(rec: Recording, norm: Normalisation, pre: PreprocessConfig, window_s: float,

@@ -34,7 +34,6 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
 import torch
 
 from baroreflex.left_inverse import Margins
@@ -190,10 +189,7 @@ def fit_network(recordings: list[Recording], cfg: PIISNEConfig, p: Parameters,
             tr, held = tr.slice(0, k), tr.slice(k, len(tr), tr.name + "_val")
         train_parts.append(tr)
         val_parts.append(held)
-    norm = normalisation_from(train_parts[0], cfg.preprocess, cfg.filter_window_s)
-    if len(train_parts) > 1:  # pool the heart-rate statistics of every training part
-        H = np.concatenate([r.H for r in train_parts])
-        norm = Normalisation(float(H.mean()), float(H.std()), norm.t_start, norm.t_span)
+    norm = normalisation_from(train_parts, cfg.preprocess, cfg.filter_window_s)
 
     def cat(parts):
         ins = [make_inputs(r, norm, cfg.preprocess, cfg.filter_window_s, cfg.time_input)
