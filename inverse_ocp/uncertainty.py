@@ -74,6 +74,17 @@ def node_derivatives(nlp: Transcription):
     return nlp._band_node_fn
 
 
+def _block_diagonal(blocks: np.ndarray):
+    """Sparse block-diagonal matrix of the N x 3 x 3 array ``blocks`` (node k's block at
+    rows and columns 3k .. 3k + 2)."""
+    N = blocks.shape[0]
+    base = 3 * np.arange(N)[:, None, None]
+    i, j = np.meshgrid(np.arange(3), np.arange(3), indexing="ij")
+    rows, cols = np.broadcast_to(base + i, blocks.shape), np.broadcast_to(base + j, blocks.shape)
+    return sparse.csr_matrix((blocks.ravel(), (rows.ravel(), cols.ravel())),
+                             shape=(3 * N, 3 * N))
+
+
 def _difference_rows(N: int, order: int, dt: float):
     """The P_sp differences the NLP's regulariser weighs, as a sparse matrix over the 3N node
     variables (P_sp = 100 (p - q)): order 1 the steps dP_sp [mmHg], order 2 the slope changes
@@ -117,7 +128,7 @@ def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
             node_mu = np.r_[0.0, m] + np.r_[m, 0.0]
             hess = d2.reshape(3, N, 3).transpose(1, 0, 2)  # N x 3 x 3
             blocks.append(-0.5 * dt * node_mu[:, None, None] * hess)
-        W = W + sparse.block_diag(list(blocks[0] + blocks[1]), format="csr")
+        W = W + _block_diagonal(blocks[0] + blocks[1])
 
     # the prior, locally quadratic at the solution
     reg = nlp.problem.regularizer
@@ -158,31 +169,53 @@ def _banded_upper(M, u: int) -> np.ndarray:
     return ab
 
 
-def band_inverse(ab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def band_inverse(ab: np.ndarray, block: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """Diagonal and first super-diagonal of M^{-1} for SPD banded M (upper storage ``ab``),
-    by the Takahashi recursion on its Cholesky factor U (M = U^T U)."""
+    by the Takahashi recursion on its Cholesky factor U (M = U^T U).
+
+    The recursion runs over blocks of ``block`` rows (one node's (h, p, q) by default), from
+    the last block up: with U_kk the diagonal block of U, O_k the blocks right of it and S the
+    inverse over the next blocks,  Sigma_k,next = -U_kk^-1 O_k S  and
+    Sigma_kk = U_kk^-1 U_kk^-T - U_kk^-1 O_k Sigma_next,k."""
     u, n = ab.shape[0] - 1, ab.shape[1]
-    U = cholesky_banded(ab, lower=False)
-    # Urow[i, d - 1] = U[i, i + d] for d = 1..u (zero past the end)
-    Urow = np.zeros((n + u, u))
-    for d in range(1, u + 1):
-        Urow[: n - d, d - 1] = U[u - d, d:]
-    udiag = U[u]
-    S = np.zeros((u + 1, u + 1))  # Sigma over indices i .. i + u (zero past the end)
-    var = np.empty(n)
-    cov1 = np.zeros(n)
-    for i in range(n - 1, -1, -1):
-        row = Urow[i]
-        inner = S[:u, :u]
-        off = -(inner @ row) / udiag[i]
-        ii = 1.0 / udiag[i] ** 2 - (row @ off) / udiag[i]
-        S[1:, 1:] = inner
-        S[0, 0] = ii
-        S[0, 1:] = off
-        S[1:, 0] = off
-        var[i] = ii
-        cov1[i] = off[0]
-    return var, cov1
+    m = block
+    nb = -(-n // m)  # blocks; the last one is padded with identity rows
+    B = (m - 1 + u) // m  # blocks right of the diagonal reached by the band
+    padded = np.zeros((u + 1, nb * m + (B + 1) * m))
+    padded[:, :n] = ab
+    padded[u, n:] = 1.0
+    U = cholesky_banded(padded[:, : nb * m], lower=False)
+    U = np.concatenate([U, np.zeros((u + 1, (B + 1) * m))], axis=1)
+    # R[k, r, c] = U[m k + r, m k + c], c < m (B + 1)
+    R = np.zeros((nb, m, m * (B + 1)))
+    starts = m * np.arange(nb)
+    for r in range(m):
+        for d in range(u + 1):
+            R[:, r, r + d] = U[u - d, starts + r + d]
+    U_inv = np.linalg.inv(R[:, :, :m])
+    X = U_inv @ R[:, :, m:]  # nb x m x mB
+    G = U_inv @ U_inv.transpose(0, 2, 1)
+    diag_blocks = np.empty((nb, m, m))
+    across = np.empty(nb)  # Sigma[m k + m - 1, m k + m]
+    S = np.zeros((m * B, m * B))
+    shifted = np.zeros_like(S)
+    keep = m * (B - 1)
+    for k in range(nb - 1, -1, -1):
+        T = -X[k] @ S  # Sigma over (block k, next B blocks)
+        Skk = G[k] - X[k] @ T.T
+        Skk += Skk.T  # symmetric by construction: roundoff asymmetry would grow
+        Skk *= 0.5
+        diag_blocks[k] = Skk
+        across[k] = T[m - 1, 0]
+        shifted[:m, :m] = Skk
+        shifted[:m, m:] = T[:, :keep]
+        shifted[m:, :m] = T[:, :keep].T
+        shifted[m:, m:] = S[:keep, :keep]
+        S, shifted = shifted, S
+    var = np.diagonal(diag_blocks, axis1=1, axis2=2).ravel()
+    cov1 = np.concatenate([np.diagonal(diag_blocks, 1, axis1=1, axis2=2),
+                           across[:, None]], axis=1).ravel()
+    return var[:n], cov1[:n]
 
 
 def reduced_covariance_dense(W, A, active) -> np.ndarray:

@@ -94,9 +94,9 @@ def test_banded_selected_inverse_matches_dense_reduced_covariance(tiny):
     np.testing.assert_allclose(sd_Psp, dense_Psp, rtol=1e-4)
 
 
-def test_takahashi_recursion_is_the_inverse_inside_the_band():
+@pytest.mark.parametrize("n, u, block", [(40, 3, 1), (40, 3, 3), (41, 8, 3), (30, 5, 2)])
+def test_takahashi_recursion_is_the_inverse_inside_the_band(n, u, block):
     rng = np.random.default_rng(0)
-    n, u = 40, 3
     M = np.zeros((n, n))
     for d in range(u + 1):
         v = rng.normal(size=n - d)
@@ -105,7 +105,7 @@ def test_takahashi_recursion_is_the_inverse_inside_the_band():
     ab = np.zeros((u + 1, n))
     for d in range(u + 1):
         ab[u - d, d:] = np.diag(M, d)
-    var, cov1 = band_inverse(ab)
+    var, cov1 = band_inverse(ab, block)
     inv = np.linalg.inv(M)
     np.testing.assert_allclose(var, np.diag(inv), rtol=1e-10)
     np.testing.assert_allclose(cov1[:-1], np.diag(inv, 1), rtol=1e-10)
