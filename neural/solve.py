@@ -14,10 +14,11 @@ from __future__ import annotations
 import os
 from dataclasses import asdict, dataclass, field
 
+from baroreflex.conformal import ConformalBand
 from baroreflex.left_inverse import Margins
 from baroreflex.parameters import Parameters
 from baroreflex.recording import Recording
-from neural.amortized_bands import ConformalBand, attach_band
+from neural.amortized_bands import attach_band
 from neural.checkpoint import KIND_AMORTIZED, checkpoint_kind
 
 _MODELS: dict = {}

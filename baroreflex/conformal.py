@@ -1,0 +1,133 @@
+"""Split-conformal credible bands for point estimators, with a locally adaptive scale.
+
+For estimators without a posterior (the amortized network, the algebraic inverse), a band is
+calibrated on simulated recordings whose truth is known. The score of a sample is
+|error| / u, with the scale [mmHg]
+
+    u = exp(b0) * sigma_hat^b1 * (g + G0)^b2,
+
+sigma_hat [bpm] the recording's noise level (:func:`baroreflex.noise.estimate_noise_bpm`) and
+g [mmHg/s] the local RMS, over ``SLOPE_WINDOW_S``, of the slope of the estimate itself (P_sp
+for the P_sp band, P for the P band). Errors grow with the noise and with how fast the
+estimate moves; a scale by sigma_hat alone over-covers where beat quantisation inflates
+sigma_hat and under-covers where the set-point moves fast. The half-width at level L is
+q(L) u, q the pooled quantile of the calibration scores.
+
+:func:`calibrate_table` fits (b0, b1, b2) by least squares of log |error| on
+(1, log sigma_hat, log(g + G0)) and then the score quantiles, every scenario weighted
+equally; a method keeps its fitted :class:`ConformalTable` as constants
+(``comparisons/bench_conformal_bands.py --calibrate`` prints them).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+#: window of the local RMS slope [s] (a Mayer-wave period) and its floor G0 [mmHg/s]
+SLOPE_WINDOW_S = 10.0
+SLOPE_FLOOR = 0.02
+#: the levels at which a table holds score quantiles (others are interpolated)
+LEVELS = (0.5, 0.68, 0.8, 0.9, 0.95, 0.99)
+VARIABLES = ("P", "Psp")
+
+
+@dataclass(frozen=True)
+class ConformalBand:
+    """``level``: probability of the central band (0.9); 0 turns it off."""
+
+    level: float = 0.9
+
+    def __post_init__(self):
+        if not 0.0 <= self.level < 1.0:
+            raise ValueError("band level must be in [0, 1) (0 turns bands off)")
+        if 0.0 < self.level < LEVELS[0] or self.level > LEVELS[-1]:
+            raise ValueError(f"the conformal band is calibrated for levels "
+                             f"{LEVELS[0]:g}-{LEVELS[-1]:g}")
+
+
+@dataclass(frozen=True)
+class ConformalTable:
+    """Calibrated scale coefficients (b0, b1, b2) and score quantiles at :data:`LEVELS`,
+    per variable ("P", "Psp"); ``source`` says what it was calibrated on."""
+
+    coef: dict
+    quantiles: dict
+    source: str = ""
+
+    def quantile(self, name: str, level: float) -> float:
+        return float(np.interp(level, LEVELS, self.quantiles[name]))
+
+
+def local_slope_rms(t, x, window_s: float = SLOPE_WINDOW_S) -> np.ndarray:
+    """Centred moving RMS [units of x per s] of dx/dt over ``window_s``."""
+    from scipy.ndimage import uniform_filter1d
+
+    t = np.asarray(t, float)
+    slope = np.gradient(np.asarray(x, float), t)
+    dt = float(np.median(np.diff(t)))
+    width = max(int(round(window_s / dt)) | 1, 1)
+    return np.sqrt(np.maximum(uniform_filter1d(slope**2, width, mode="nearest"), 0.0))
+
+
+def band_scale(t, x, sigma_bpm: float, coef) -> np.ndarray:
+    """The score scale u [mmHg] of estimate ``x`` at each sample, coefficients (b0, b1, b2)."""
+    b0, b1, b2 = coef
+    g = local_slope_rms(t, x)
+    return np.exp(b0) * max(sigma_bpm, 1e-3) ** b1 * (g + SLOPE_FLOOR) ** b2
+
+
+def recording_noise(recording) -> float:
+    from baroreflex.noise import estimate_noise_bpm
+
+    return estimate_noise_bpm(recording.H, float(np.median(np.diff(recording.t))))
+
+
+def attach_conformal_band(est, recording, band: ConformalBand, table: ConformalTable, *,
+                          covers: str, metrics_config=None) -> None:
+    """Add P_lo/P_hi/Psp_lo/Psp_hi and ``extra["band"]`` to ``est`` (nothing when the band is
+    off or the estimate failed)."""
+    from baroreflex.bands import band_summary
+
+    if band.level == 0 or not est.ok:
+        return
+    sigma = recording_noise(recording)
+    bands = {}
+    for name in VARIABLES:
+        x = getattr(est, name)
+        half = table.quantile(name, band.level) * band_scale(est.t, x, sigma, table.coef[name])
+        bands[f"{name}_lo"], bands[f"{name}_hi"] = x - half, x + half
+    est.bands = bands
+    est.extra["band"] = band_summary(
+        est, recording, level=band.level, metrics_config=metrics_config,
+        method="split-conformal, scores |error| / u(noise, local slope) calibrated on "
+        f"simulations ({table.source})", noise_bpm=sigma, covers=covers)
+
+
+def calibrate_table(samples: dict, source: str = "", seed: int = 0) -> ConformalTable:
+    """Fit a :class:`ConformalTable` from ``samples``: scenario -> list of
+    (est, mask, sigma_bpm, errors), ``errors[name]`` the |error| of ``est.<name>`` at every
+    sample and ``mask`` the scored samples. Every scenario weighs the same."""
+    rng = np.random.default_rng(seed)
+    coef, quantiles = {}, {}
+    for name in VARIABLES:
+        X, y, w = [], [], []
+        for runs in samples.values():
+            n_total = sum(int(m.sum()) for _, m, _, _ in runs)
+            for est, m, sigma, errors in runs:
+                g = local_slope_rms(est.t, getattr(est, name))[m]
+                X.append(np.column_stack([np.ones(g.size), np.full(g.size, np.log(sigma)),
+                                          np.log(g + SLOPE_FLOOR)]))
+                y.append(np.log(errors[name][m] + 1e-3))
+                w.append(np.full(g.size, 1.0 / n_total))
+        sw = np.sqrt(np.concatenate(w))
+        b = np.linalg.lstsq(np.vstack(X) * sw[:, None], np.concatenate(y) * sw, rcond=None)[0]
+        coef[name] = tuple(round(float(c), 3) for c in b)
+        pooled = np.concatenate([
+            rng.choice(np.concatenate([errors[name][m] / band_scale(est.t, getattr(est, name),
+                                                                    sigma, coef[name])[m]
+                                       for est, m, sigma, errors in runs]), 20000)
+            for runs in samples.values()])
+        quantiles[name] = tuple(round(float(np.quantile(pooled, lv)), 3) for lv in LEVELS)
+    return ConformalTable(coef, quantiles, source)
