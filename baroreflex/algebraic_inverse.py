@@ -23,6 +23,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from baroreflex.adaptive import WindowChoice, adaptive_preprocess
+from baroreflex.algebraic_band import attach_band
+from baroreflex.conformal import ConformalBand
 from baroreflex.estimate import (
     FLAG_DESPIKED,
     Estimate,
@@ -59,6 +61,8 @@ class AlgebraicConfig:
     window: WindowChoice = field(default_factory=WindowChoice)
     margins: Margins = field(default_factory=Margins)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
+    #: split-conformal credible band (:mod:`baroreflex.algebraic_band`); level 0 turns it off
+    band: ConformalBand = field(default_factory=ConformalBand)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -115,10 +119,12 @@ def estimate(
     held = (f"longest run outside A_stab {report.longest_violation_s:.1f} s at t = "
             f"{report.longest_violation_start_s:.1f} s; s held in [{cfg.margins.eps_sat:g}, "
             f"{1 - cfg.margins.eps_sat:g}] there" if report.longest_violation_s > 0 else "")
-    return finish_estimate(
+    est = finish_estimate(
         recording, method=METHOD, t=f.t, H=hz_to_bpm(f.H), P=r["P"], Psp=r["Psp"], s=r["s"],
         Y=r["Y"], params=p, margins=cfg.margins, config=cfg, seconds=seconds, message=held,
         flags=np.where(f.despiked, int(FLAG_DESPIKED), 0), admissibility=report,
         s_data=r["s_raw"],
         extra={"despiked_samples": int(f.despiked.sum()), "resampled": f.resampled,
                "smoothing": choice})
+    attach_band(est, recording, cfg.band, cfg.metrics)
+    return est

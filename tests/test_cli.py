@@ -46,7 +46,7 @@ def test_solve_folder_carries_on_past_a_bad_recording(sim_dir, tmp_path, capsys)
         assert key in diag
     assert diag["metrics"]["Psp"]["smape"] < 0.05  # 60 s: mostly filter edges
     csv_header = next(out.glob("sim_*.csv")).read_text().splitlines()[0]
-    assert csv_header == "t,H,P,Psp,s,Y,D,flags"
+    assert csv_header == "t,H,P,Psp,s,Y,D,flags,P_lo,P_hi,Psp_lo,Psp_hi"
     # resume: finished results are skipped, --force redoes them
     (inputs / "broken.csv").unlink()
     assert main(["solve", str(inputs), "--out", str(out), "--no-progress"]) == 0

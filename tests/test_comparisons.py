@@ -46,13 +46,17 @@ def test_observer_tracks_heart_rate_and_gains_file_round_trips(recs, tmp_path):
 
 @pytest.mark.slow
 def test_compare_writes_every_file(recs, tmp_path):
-    res = compare(recs, tmp_path, methods=("algebraic", "smo"), jobs=1, progress=False)
+    res = compare(recs, tmp_path, methods=("algebraic", "smo", "piisne_amortized"), jobs=1,
+                  progress=False)
     for name in ("metrics.csv", "metrics.json", "report.md", "errors_nrmse.png",
                  "accuracy_vs_compute.png", "smo_gains.json"):
         assert (tmp_path / name).exists(), name
     report = (tmp_path / "report.md").read_text()
     assert "| algebraic |" in report and "| paper PIISNE (Table 3) |" in report
     assert "Sliding-mode observer" in report and "![" in report
+    bands = report.split("## Credible bands")[1]  # both conformal bands are tabulated
+    assert "| algebraic |" in bands and "| piisne_amortized |" in bands
+    assert "| smo |" not in bands
     assert res["aggregate"]["algebraic"]["n"] == 3
     again = compare(recs, tmp_path, methods=("algebraic",), jobs=1, progress=False)
     assert again["aggregate"]["algebraic"]["n"] == 3  # resumed from the cached estimates
