@@ -496,15 +496,25 @@ def cmd_cross_eval(args) -> int:
         raise CLIError("cross-eval needs at least two recordings")
     res = cross_eval(recordings, cfg, params, args.out, jobs=args.jobs,
                      progress=not args.no_progress)
+    names, sources = res["targets"], res["sources"]
+    off = np.array([[t != c for c in sources] for t in names], bool).reshape(len(names), -1)
     for var in ("H", "P", "Psp"):
         M = res["matrices"].get(("nrmse", var))
         if M is None:
             continue
-        off = ~np.eye(*M.shape, dtype=bool) if M.shape[0] == M.shape[1] else np.ones_like(M, bool)
-        vals = M[off & np.isfinite(M)]
-        sm = res["matrices"][("smape", var)][off & np.isfinite(M)]
-        print(f"off-diagonal {var}: NRMSE median {np.median(vals):.4f}, SMAPE mean "
-              f"{np.mean(sm):.4f} +- {np.std(sm):.4f} over {vals.size} pairs")
+        trained = M[:, : len(sources)]
+        keep = off & np.isfinite(trained)
+        vals = trained[keep]
+        sm = res["matrices"][("smape", var)][:, : len(sources)][keep]
+        if vals.size:
+            print(f"off-diagonal {var}: NRMSE median {np.median(vals):.4f}, SMAPE mean "
+                  f"{np.mean(sm):.4f} +- {np.std(sm):.4f} over {vals.size} pairs")
+        for j, ref in enumerate(res["columns"][len(sources):], start=len(sources)):
+            col = res["matrices"][("smape", var)][:, j]
+            col = col[np.isfinite(col)]
+            if col.size:
+                print(f"  {ref} (no training on these recordings) {var}: SMAPE mean "
+                      f"{np.mean(col):.4f} +- {np.std(col):.4f} over {col.size} recordings")
     if res["failures"]:
         print(f"collapsed (no model): {', '.join(res['failures'])}")
     print(f"{'ablation (no L_ID)' if args.ablate_li else 'cross-eval'}: "

@@ -5,7 +5,10 @@ the full series of every recording ("target key"). Writes, in ``out``:
 
     models/<source>.pt                 the checkpoints
     cross_long.csv                     one row per (source, target, variable): SMAPE, NRMSE,
-                                       fraction of target samples outside the source's H range
+                                       fraction of target samples outside the source's H range;
+                                       the reference methods (``references``: the shipped
+                                       amortized network and the static formula by default)
+                                       are sources too, applied to every target as they are
     cross_<metric>_<variable>.csv      matrices, rows = targets, columns = sources
     heatmap_<metric>_<variable>.png    the matrices as heatmaps
     violins_nrmse_<variable>.png       per-source distributions over the other targets
@@ -61,8 +64,32 @@ def band_energies(t, x, window_s: float = 60.0) -> tuple[np.ndarray, np.ndarray]
     return np.array(lf), np.array(hf)
 
 
+#: methods evaluated beside the per-recording models: no training on the targets
+REFERENCES = ("piisne_amortized", "static")
+
+
+def reference_rows(recordings: list[Recording], params, references=REFERENCES) -> list[dict]:
+    """Rows of ``cross_long.csv`` for registered methods applied to every recording with
+    their defaults (source = the method's name)."""
+    from baroreflex import methods
+    from baroreflex.metrics import score_estimate
+
+    rows = []
+    for name in references:
+        method = methods.get(name)
+        for tgt in recordings:
+            est = method.estimate(tgt, params, method.default_config())
+            if not est.ok:
+                continue
+            for var, m in score_estimate(tgt, est).items():
+                rows.append({"source": name, "target": tgt.name, "variable": var,
+                             "smape": m["smape"], "nrmse": m["nrmse"],
+                             "outside_training_range": float("nan")})
+    return rows
+
+
 def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
-               progress: bool = True) -> dict:
+               progress: bool = True, references=REFERENCES) -> dict:
     from baroreflex.metrics import score_estimate
     from neural.estimator import PIISNE
 
@@ -83,32 +110,35 @@ def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
                              "smape": m["smape"], "nrmse": m["nrmse"],
                              "outside_training_range": est.extra[
                                  "frac_outside_training_H_range"]})
+    rows += reference_rows(recordings, params, references)
     _write_rows(out / "cross_long.csv", rows)
     _write_rows(out / "failures.csv", [{"source": r.name, "message": r.message}
                                        for r in summary.failures] or
                 [{"source": "", "message": ""}])
     names = [r.name for r in recordings]
     sources = [r.name for r in trained]
+    columns = sources + [m for m in references if any(r["source"] == m for r in rows)]
     variables = sorted({r["variable"] for r in rows}, key=["H", "P", "Psp"].index)
     matrices = {}
     for var in variables:
         for metric in ("nrmse", "smape"):
-            M = np.full((len(names), len(sources)), np.nan)
+            M = np.full((len(names), len(columns)), np.nan)
             for r in rows:
                 if r["variable"] == var:
-                    M[names.index(r["target"]), sources.index(r["source"])] = r[metric]
+                    M[names.index(r["target"]), columns.index(r["source"])] = r[metric]
             matrices[(metric, var)] = M
-            _write_matrix(out / f"cross_{metric}_{var}.csv", M, names, sources)
+            _write_matrix(out / f"cross_{metric}_{var}.csv", M, names, columns)
     if rows:
         from comparisons import cross_figures as figs
 
         for (metric, var), M in matrices.items():
-            figs.heatmap(out / f"heatmap_{metric}_{var}.png", M, names, sources,
+            figs.heatmap(out / f"heatmap_{metric}_{var}.png", M, names, columns,
                          f"{metric.upper()} of {var}: model (column) on recording (row)")
         for var in variables:
             figs.violins(out / f"violins_nrmse_{var}.png", matrices[("nrmse", var)], names,
-                         sources, var)
-        best, worst = _extreme_offdiag(matrices[("nrmse", "H")], names, sources)
+                         columns, var)
+        trained_part = matrices[("nrmse", "H")][:, : len(sources)]
+        best, worst = _extreme_offdiag(trained_part, names, sources)
         by_name = {r.name: r for r in recordings}
         for label, pair in (("best", best), ("worst", worst)):
             if pair is None:
@@ -118,7 +148,7 @@ def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
             figs.offdiag(out / f"{label}_offdiag.png", tgt, model.estimate(tgt), pair, label,
                          band_energies)
     return {"rows": rows, "failures": [r.name for r in summary.failures],
-            "sources": sources, "targets": names, "matrices": matrices,
+            "sources": sources, "columns": columns, "targets": names, "matrices": matrices,
             "train_seconds": [r.info.get("seconds") for r in summary.results if not r.failed]}
 
 
