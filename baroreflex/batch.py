@@ -74,8 +74,34 @@ WATCHDOG_PERIOD_S = 0.25
 _PR_SET_PDEATHSIG = 1
 
 
-def _worker_init(parent_pid: int) -> None:
-    """Initializer of every worker process: leave Ctrl-C to the parent, die with it."""
+#: Environment variables that size the thread pools of the numerical libraries.
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def _share_cores(threads: int) -> None:
+    """Give this worker ``threads`` compute threads, so that parallel workers do not
+    oversubscribe the cores (measured: 100 amortized-PIISNE solves took 35 s with 2 workers of
+    2 torch threads each, 11 s with one worker). The libraries read the variables when they
+    are imported, which in a worker is after this initializer: a pool whose parent has
+    imported torch starts its workers by spawn (:func:`_pool_context`), because resizing an
+    OpenMP pool inherited through fork can hang."""
+    for name in THREAD_VARIABLES:
+        os.environ[name] = str(threads)
+
+
+def _pool_context():
+    """fork, unless the parent has imported torch: then spawn (fresh interpreters)."""
+    import multiprocessing
+
+    if "torch" in sys.modules and "spawn" in multiprocessing.get_all_start_methods():
+        return multiprocessing.get_context("spawn")
+    return None
+
+
+def _worker_init(parent_pid: int, threads: int = 1) -> None:
+    """Initializer of every worker process: leave Ctrl-C to the parent, die with it, and take
+    a fair share of the cores."""
+    _share_cores(threads)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if sys.platform.startswith("linux"):
         with contextlib.suppress(OSError, AttributeError):
@@ -161,8 +187,10 @@ def run_batch(
             for fut in dask_completed(futures):
                 record(futures[fut], fut.result())
     elif tasks:
-        pool = ProcessPoolExecutor(max_workers=max(1, min(jobs, len(tasks))),
-                                   initializer=_worker_init, initargs=(os.getpid(),))
+        workers = max(1, min(jobs, len(tasks)))
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
+                                   initargs=(os.getpid(), max(1, default_jobs() // workers)),
+                                   mp_context=_pool_context())
         try:
             futures = {pool.submit(_guarded, fn, name, args): i for i, (name, args) in
                        enumerate(tasks)}
