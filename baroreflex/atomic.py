@@ -47,3 +47,15 @@ def atomic_path(path: str | os.PathLike):
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")
+
+
+def write_csv_atomic(path: str | os.PathLike, header, columns, formats) -> None:
+    """Write equal-length ``columns`` under ``header`` as a CSV, atomically; ``formats`` are
+    printf formats, one per column ("%.10g", "%d"). One formatting pass over the whole table
+    (np.savetxt formats row by row, several times slower on 10^4-row estimates)."""
+    import numpy as np
+
+    data = np.column_stack([np.asarray(c, float) for c in columns])
+    row = ",".join(formats) + "\n"
+    body = (row * data.shape[0]) % tuple(data.ravel().tolist()) if data.size else ""
+    write_text_atomic(path, ",".join(header) + "\n" + body)

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baroreflex.atomic import atomic_path, write_text_atomic
+from baroreflex.atomic import write_csv_atomic, write_text_atomic
 from baroreflex.outputs import OutputError
 
 
@@ -183,11 +183,9 @@ def write_estimate(est: Estimate, outdir: str | os.PathLike, name: str) -> tuple
     csv_path, json_path = estimate_paths(outdir, name)
     check_replaceable(csv_path)
     bands = [c for c in BAND_COLUMNS if c in est.bands]
-    data = np.column_stack([getattr(est, c) for c in COLUMNS] + [est.bands[c] for c in bands])
     fmt = ["%.10g"] * (len(COLUMNS) - 1) + ["%d"] + ["%.10g"] * len(bands)
-    with atomic_path(csv_path) as tmp:
-        np.savetxt(tmp, data, delimiter=",", header=",".join((*COLUMNS, *bands)), comments="",
-                   fmt=fmt)
+    write_csv_atomic(csv_path, (*COLUMNS, *bands),
+                     [getattr(est, c) for c in COLUMNS] + [est.bands[c] for c in bands], fmt)
     write_text_atomic(json_path, json.dumps(_jsonable(est.diagnostics()), indent=2) + "\n")
     return csv_path, json_path
 

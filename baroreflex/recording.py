@@ -9,6 +9,7 @@ the row (file line number, header = row 1) and what is wrong.
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import stat
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from baroreflex.atomic import atomic_path
+from baroreflex.atomic import write_csv_atomic
 from baroreflex.messages import one_line
 from baroreflex.units import HZ_SUSPECT_BPM, PLAUSIBLE_HR_BPM
 
@@ -204,6 +205,37 @@ def _read_rows(path: Path) -> tuple[list[list[str]], list[int]]:
     return rows, lines
 
 
+def _read_plain(path: Path, name: str | None) -> Recording | None:
+    """The common case, read by numpy's C parser: a header line naming t and H once each,
+    then rows of finite numbers only. None for anything else (blank or quoted fields, text,
+    NaN, a ragged row, blank lines), which :func:`read_recording_csv` then reads row by row
+    to name the line and the problem."""
+    try:
+        with open(path, encoding="utf-8-sig") as fh:
+            header = [h.strip() for h in fh.readline().rstrip("\r\n").split(",")]
+            body = fh.read()
+    except (OSError, UnicodeDecodeError):
+        return None
+    if "t" not in header or "H" not in header or len(set(header)) != len(header) \
+            or not body.strip() or "\n\n" in body or '"' in body:
+        return None
+    try:
+        data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2, comments=None)
+    except ValueError:
+        return None
+    cols = {c: header.index(c) for c in ("t", "H", *OPTIONAL_COLUMNS) if c in header}
+    if data.shape[1] != len(header) or data.shape[0] == 0 \
+            or not np.isfinite(data[:, list(cols.values())]).all():
+        return None
+    try:
+        return Recording(data[:, cols["t"]].copy(), data[:, cols["H"]].copy(),
+                         *(data[:, cols[c]].copy() if c in cols else None
+                           for c in OPTIONAL_COLUMNS),
+                         name=name or path.stem, metadata={"source": str(path)})
+    except RecordingError:
+        return None  # the row-by-row reader names the file line
+
+
 def read_recording_csv(path: str | os.PathLike, name: str | None = None) -> Recording:
     """Read and validate a recording CSV (contract in the module docstring).
 
@@ -211,6 +243,10 @@ def read_recording_csv(path: str | os.PathLike, name: str | None = None) -> Reco
     fields than the header and a header naming a column twice are refused.
     """
     path = Path(path)
+    if path.is_file():
+        plain = _read_plain(path, name)
+        if plain is not None:
+            return plain
     rows, lines = _read_rows(path)
     if not rows:
         raise RecordingError(path, "file is empty")
@@ -253,6 +289,4 @@ def read_recording_csv(path: str | os.PathLike, name: str | None = None) -> Reco
 def write_recording_csv(rec: Recording, path: str | os.PathLike) -> None:
     """Write ``rec`` as a recording CSV, atomically."""
     cols = ["t", "H"] + [c for c in OPTIONAL_COLUMNS if getattr(rec, c) is not None]
-    data = np.column_stack([getattr(rec, c) for c in cols])
-    with atomic_path(path) as tmp:
-        np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.10g")
+    write_csv_atomic(path, cols, [getattr(rec, c) for c in cols], ["%.10g"] * len(cols))
