@@ -28,7 +28,9 @@ from baroreflex.parameters import Parameters
 ORACLE_WINDOWS_S = (2.0, 3.2, 4.0, 5.0, 6.4, 8.0, 10.0, 12.7, 16.0, 20.0, 25.0, 32.0, 40.0)
 ORACLE_LAMBDAS = (0.01, 0.03, 0.06, 0.1, 0.2, 0.3, 0.6, 1.0, 2.0, 3.0, 6.0)
 ORACLE_Q_PSP = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
-STUDY_METHODS = ("static", "algebraic", "ocp", "ukf")
+#: smo and piisne_amortized have no oracle grid here (the SMO's gains are calibrated across
+#: recordings, the network has no knob): their rows show the default only
+STUDY_METHODS = ("static", "algebraic", "ocp", "ukf", "smo", "piisne_amortized")
 VARS = ("P", "Psp")
 
 
@@ -70,7 +72,7 @@ def study_recording(rec, method: str, params: Parameters, oracle: bool = True,
     base = {"scenario": scenario, "recording": rec.name}
     est = default_est if default_est is not None else m.estimate(rec, params=params)
     rows = [{**base, "method": method, **_scores(est)}]
-    if oracle:
+    if oracle and oracle_configs(method):
         best = None
         for label, cfg in oracle_configs(method):
             s = _scores(m.estimate(rec, params=params, config=cfg))

@@ -33,3 +33,15 @@ def test_oracle_grids_fix_the_knob():
     assert [c.preprocess.savgol_window_s for _, c in cfgs] == list(ORACLE_WINDOWS_S)
     assert all(c.weighting.lam is not None for _, c in oracle_configs("ocp"))
     assert all(c.q_Psp is not None for _, c in oracle_configs("ukf"))
+
+
+def test_methods_without_a_grid_report_their_default_only():
+    from baroreflex.parameters import Parameters
+    from baroreflex.synthetic import scenario
+    from comparisons.scenario_study import STUDY_METHODS, study_recording
+
+    assert {"smo", "piisne_amortized"} <= set(STUDY_METHODS)
+    assert oracle_configs("piisne_amortized") == [] and oracle_configs("smo") == []
+    rec = next(iter(scenario("slow", duration_s=120).recordings(1, seed=4)))
+    rows = study_recording(rec, "piisne_amortized", Parameters())
+    assert [r["method"] for r in rows] == ["piisne_amortized"] and not rows[0]["failed"]
