@@ -68,15 +68,20 @@ def collect_inputs(inputs: list[str]) -> list[Path]:
     return paths
 
 
-#: The sections a config file may hold (each command reads the ones it needs).
-CONFIG_SECTIONS = ("params", "algebraic", "ocp", "piisne", "smo", "piisne_train", "stability")
+#: Sections a config file may hold beside each registered method's own (each command reads
+#: the ones it needs).
+CONFIG_SECTIONS = ("params", "piisne_train", "amortized_train", "stability")
+
+
+def config_sections() -> tuple[str, ...]:
+    return (*CONFIG_SECTIONS, *(m.section for m in methods.all_methods()))
 
 
 def load_config(path: str | None) -> dict:
     if not path:
         return {}
     config = load_toml(path)
-    check_sections(config, CONFIG_SECTIONS, path)
+    check_sections(config, config_sections(), path)
     return config
 
 

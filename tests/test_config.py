@@ -87,3 +87,20 @@ def test_good_values_pass_and_keep_their_types():
     check_sections({"params": {}, "ocp": {"margins": {}}}, ["params", "ocp"])
     with pytest.raises(ConfigError, match="unknown section"):
         check_sections({"oc": {}}, ["params", "ocp"])
+
+
+def test_every_documented_section_loads(tmp_path):
+    """The training sections and every registered method's section are accepted."""
+    from baroinv.cli import load_config
+    from baroreflex import methods
+    from baroreflex.config import from_mapping
+    from neural.windowed_train import AmortizedConfig
+
+    path = tmp_path / "c.toml"
+    sections = ["[amortized_train]\nsteps = 7\n[amortized_train.data]\nn_recordings = 9\n"]
+    sections += [f"[{m.section}]\n" for m in methods.all_methods()]
+    path.write_text("\n".join(sections))
+    config = load_config(str(path))
+    cfg = from_mapping(AmortizedConfig, config["amortized_train"])
+    assert cfg.steps == 7 and cfg.data.n_recordings == 9
+    assert {"static", "ukf", "piisne_amortized"} <= set(config)

@@ -17,7 +17,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from baroinv.cli import CONFIG_SECTIONS, load_config, method_config, params_from
+from baroinv.cli import config_sections, load_config, method_config, params_from
 from baroreflex import methods
 from baroreflex.config import ConfigError, from_mapping
 from baroreflex.readers import read_sources
@@ -136,7 +136,7 @@ def test_readers_entry_point_succeeds_or_raises_recording_error(case):
 
 # ------------------------------------------------------------------ config loader
 
-SECTION_NAMES = st.one_of(st.sampled_from(CONFIG_SECTIONS + ("algebriac", "margins", "OCP")),
+SECTION_NAMES = st.one_of(st.sampled_from(config_sections() + ("algebriac", "margins", "OCP")),
                           st.text(string.ascii_lowercase + "_", min_size=1, max_size=8))
 KEY_NAMES = st.sampled_from(
     ["H0_bpm", "DeltaV", "R_a", "preprocess", "margins", "metrics", "eps_sat", "eps_deg",
