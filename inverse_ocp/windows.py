@@ -6,12 +6,15 @@ import numpy as np
 
 
 def window_plan(N: int, window: int, overlap: int) -> list[tuple[int, int]]:
-    """(start, stop) of windows of exactly ``window`` samples covering 0..N (N > window)."""
+    """(start, stop) of the fewest equal windows of at most ``window`` samples that cover
+    0..N with at least ``overlap`` samples shared by neighbours, spread evenly (so no
+    stretch is solved more often than the overlaps need; one NLP size serves them all)."""
     if N <= window:
         return [(0, N)]
-    step = window - overlap
-    starts = list(range(0, N - window, step)) + [N - window]
-    return [(a, a + window) for a in starts]
+    n = -(-(N - overlap) // (window - overlap))
+    size = -(-(N + (n - 1) * overlap) // n)
+    starts = [round(i * (N - size) / (n - 1)) for i in range(n)]
+    return [(a, a + size) for a in starts]
 
 
 def blend_weights(plan: list[tuple[int, int]], N: int) -> list[np.ndarray]:

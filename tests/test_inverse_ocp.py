@@ -141,8 +141,17 @@ def test_windowed_solve_matches_single_window(params, noisy_300s):
 
 def test_window_plan_and_blend_are_a_partition_of_unity():
     plan = window_plan(1050, 400, 100)
-    assert plan[0] == (0, 400) and plan[-1] == (650, 1050)
-    assert all(b - a == 400 for a, b in plan)
+    assert plan == [(0, 338), (237, 575), (475, 813), (712, 1050)]  # overlaps 100-101
+    for N, window, overlap in ((1050, 400, 100), (30000, 12000, 1000), (12001, 12000, 1000),
+                               (200000, 12000, 1000), (23000, 12000, 1000)):
+        other = window_plan(N, window, overlap)
+        sizes = {b - a for a, b in other}
+        assert len(sizes) == 1 and sizes.pop() <= window
+        assert other[0][0] == 0 and other[-1][1] == N
+        shared = [b0 - a1 for (_, b0), (a1, _) in zip(other, other[1:], strict=False)]
+        assert min(shared) >= overlap and max(shared) <= overlap + 1
+        fewer = len(other) - 1  # one window fewer cannot cover N
+        assert fewer * (window - overlap) + overlap < N
     total = np.zeros(1050)
     for (a, b), w in zip(plan, blend_weights(plan, 1050), strict=True):
         total[a:b] += w
