@@ -1,7 +1,8 @@
 """Benchmark of the inverse OCP against the algebraic inverse: accuracy, design choices,
 corruptions, scaling in N (with peak memory) and the infeasible-data diagnostic.
 
-    python -m comparisons.bench_ocp [--sections accuracy,corruption,design,scaling,infeasible]
+    python -m comparisons.bench_ocp [--sections accuracy,corruption,design,scaling,infeasible,
+                                                solver]
 """
 
 from __future__ import annotations
@@ -22,8 +23,10 @@ from inverse_ocp.problem import OCPConfig
 from inverse_ocp.solve import estimate as ocp
 
 VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
-#: The default before the data-adaptive choices (issue 10): lambda 1, the fixed 12 s window.
-PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False)
+#: The default before issue 10: lambda 1, the fixed 12 s window, IPOPT's own refinement and
+#: multiplier initialisation.
+PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, min_refinement_steps=1,
+                            constr_mult_init_max=1000.0)
 
 
 def _row(label, ests, extra=""):
@@ -141,7 +144,8 @@ def scaling(sizes):
 
     print("\nCompute per recording (build + solve, median of 3; 200 000 once), peak memory of "
           "a process that reads the CSV and solves it (5 Hz, 1 bpm noise)")
-    print("  'previous' = the former default (lambda 1, 12 s window) in the same process; "
+    print("  'previous' = the former default (lambda 1, 12 s window, IPOPT's refinement and "
+          "multiplier defaults) in the same process; "
           "'choice' = the adaptive window/lambda choice alone")
     print(f"{'N':>8} {'windows':>7} {'seconds':>8} {'us/sample':>9} {'build s':>8} "
           f"{'iters':>6} {'peak RSS MB':>11} {'NRMSE Psp':>9} {'previous s':>10} "
@@ -163,6 +167,39 @@ def scaling(sizes):
                   f"{r['peak_rss_mb']:11.0f} {r['Psp_nrmse']:9.4f} "
                   f"{r['previous_seconds']:10.2f} {r['seconds'] / r['previous_seconds']:6.2f} "
                   f"{1e3 * r['choice_seconds']:9.1f} {r['lam']:7.3g}", flush=True)
+
+
+def solver(n):
+    """IPOPT's default refinement and multiplier initialisation against the defaults here
+    (``SolverOptions``), on the same recordings of every scenario (seed 540)."""
+    from baroreflex.synthetic import SCENARIOS, scenario
+    from inverse_ocp import transcription
+
+    ipopt_defaults = override(OCPConfig(), min_refinement_steps=1, constr_mult_init_max=1000.0)
+    print(f"\nIPOPT options, {n} recordings of 600 s per scenario (seed 540), build + solve; "
+          "'IPOPT defaults' = min_refinement_steps 1, constr_mult_init_max 1000")
+    print(f"{'scenario':10} {'status same':>11} {'max |dSMAPE Psp|':>16} "
+          f"{'iters (IPOPT/ours)':>18} {'s (IPOPT defaults)':>18} {'s (ours)':>8}")
+    totals = [0.0, 0.0]
+    for name in SCENARIOS:
+        same, diff, iters, secs = True, 0.0, [0, 0], [0.0, 0.0]
+        for rec in scenario(name, duration_s=600).recordings(n, seed=540):
+            out = []
+            for k, cfg in enumerate((ipopt_defaults, OCPConfig())):
+                transcription._CACHE.clear()
+                t0 = time.perf_counter()
+                est = ocp(rec, config=cfg)
+                secs[k] += time.perf_counter() - t0
+                iters[k] += est.iterations or 0
+                out.append(est)
+            same &= out[0].status == out[1].status
+            if out[0].ok and out[1].ok:
+                diff = max(diff, abs(out[0].metrics["Psp"]["smape"]
+                                     - out[1].metrics["Psp"]["smape"]))
+        totals = [totals[0] + secs[0], totals[1] + secs[1]]
+        print(f"{name:10} {str(same):>11} {diff:16.1e} {iters[0]:>9d}/{iters[1]:<8d} "
+              f"{secs[0]:18.2f} {secs[1]:8.2f}")
+    print(f"total time ratio (ours / IPOPT defaults): {totals[1] / totals[0]:.3f}")
 
 
 def infeasible():
@@ -192,6 +229,8 @@ def main(argv=None):
         corruption(args.n)
     if "design" in sections:
         design(min(args.n, 4))
+    if "solver" in sections:
+        solver(3)
     if "scaling" in sections:
         scaling([int(x) for x in args.sizes.split(",")])
     if "infeasible" in sections:

@@ -181,6 +181,8 @@ class Transcription:
             "ipopt.tol": opt.tol,
             "ipopt.linear_solver": "mumps",
             "ipopt.mumps_pivot_order": 0,  # AMD: near-linear factorisation cost in N
+            "ipopt.min_refinement_steps": opt.min_refinement_steps,
+            "ipopt.constr_mult_init_max": opt.constr_mult_init_max,
         }
         self.solver = ca.nlpsol("inverse_ocp", "ipopt", nlp, opts)
         #: (x, p) -> (f, g): the NLP's objective and constraint rows, for checks of the

@@ -25,6 +25,8 @@ BUILD_FIELDS = {
     "solver.max_iter": 50,
     "solver.tol": 1e-6,
     "solver.verbose": True,
+    "solver.min_refinement_steps": 1,
+    "solver.constr_mult_init_max": 1000.0,
 }
 # Fields that are NLP parameters or used outside the NLP: they must reuse the build.
 RUNTIME_FIELDS = {
