@@ -82,3 +82,12 @@ def test_override_rejects_unknown_ambiguous_and_invalid():
         override(OCPConfig(), scheme="euler")
     with pytest.raises(ConfigError, match="lam must be >= 0"):
         override(OCPConfig(), lam=-1.0)
+
+
+def test_solver_options_are_kept_by_the_build_and_validated():
+    nlp, _ = transcription_for(40, override(OCPConfig(), min_refinement_steps=2,
+                                            constr_mult_init_max=5.0), Parameters())
+    assert nlp.solver_options.min_refinement_steps == 2
+    assert nlp.solver_options.constr_mult_init_max == 5.0
+    with pytest.raises(ValueError, match="min_refinement_steps"):
+        override(OCPConfig(), min_refinement_steps=-1)
