@@ -9,7 +9,12 @@ Setting dH/dt = 0 and dP/dt = 0 in the model, sample by sample:
 
 On an equilibrium of a constant set-point this is exact; on moving data it ignores every
 dynamic term, so its error grows with how fast H moves. H is the shared preprocessing's
-smoothed heart rate (the same as the algebraic inverse's, including its window choice).
+smoothed heart rate, its window chosen from the data as for the algebraic inverse (GCV,
+:mod:`baroreflex.adaptive`) but from candidates of at least ``MIN_WINDOW_S``: heart-rate
+changes faster than the reflex's own dynamics are not set-point changes to a formula that
+ignores those dynamics, and GCV (which predicts H, not P_sp) keeps them. The floor was chosen
+on scenario seeds 700, 701 (5 s: default / oracle P_sp SMAPE 1.09 on fast, 1.05 on mixed, was
+1.26 and 1.13) and checked on seeds 520, 521 (1.08 and 1.12; slow, beats, noisy unchanged).
 """
 
 from __future__ import annotations
@@ -19,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from baroreflex.adaptive import WindowChoice, adaptive_preprocess
+from baroreflex.adaptive import DEFAULT_GRID_S, WindowChoice, adaptive_preprocess
 from baroreflex.estimate import (
     FLAG_DESPIKED,
     Estimate,
@@ -42,14 +47,21 @@ from baroreflex.units import hz_to_bpm
 
 METHOD = "static"
 S_FLOOR = 1e-9
+#: smallest candidate smoothing window [s] (see the module docstring)
+MIN_WINDOW_S = 5.0
+
+
+def _static_window() -> WindowChoice:
+    return WindowChoice(grid_s=tuple(w for w in DEFAULT_GRID_S if w >= MIN_WINDOW_S))
 
 
 @dataclass(frozen=True)
 class StaticConfig:
-    """As :class:`baroreflex.algebraic_inverse.AlgebraicConfig` (the same window choice)."""
+    """As :class:`baroreflex.algebraic_inverse.AlgebraicConfig`; the window's candidates
+    start at :data:`MIN_WINDOW_S`."""
 
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
-    window: WindowChoice = field(default_factory=WindowChoice)
+    window: WindowChoice = field(default_factory=_static_window)
     margins: Margins = field(default_factory=Margins)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 

@@ -49,3 +49,17 @@ def test_ukf_tracks_a_slow_recording_and_records_its_choice():
     again = ukf(rec, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
     assert again.extra["q_Psp"] == est.extra["q_Psp"]
     np.testing.assert_array_equal(again.Psp, est.Psp)
+
+
+def test_static_window_candidates_start_at_the_floor():
+    from baroreflex.static_inverse import MIN_WINDOW_S, StaticConfig
+    from baroreflex.static_inverse import estimate as static_estimate
+    from baroreflex.synthetic import scenario
+
+    from baroreflex.adaptive import WindowChoice
+
+    assert min(StaticConfig().window.grid_s) >= MIN_WINDOW_S
+    rec = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
+    unrestricted = static_estimate(rec, config=StaticConfig(window=WindowChoice()))
+    assert unrestricted.extra["smoothing"]["savgol_window_s"] < MIN_WINDOW_S  # GCV: 2.5 s
+    assert static_estimate(rec).extra["smoothing"]["savgol_window_s"] == MIN_WINDOW_S
