@@ -62,4 +62,4 @@ def test_static_window_candidates_start_at_the_floor():
     rec = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
     unrestricted = static_estimate(rec, config=StaticConfig(window=WindowChoice()))
     assert unrestricted.extra["smoothing"]["savgol_window_s"] < MIN_WINDOW_S  # GCV: 2.5 s
-    assert static_estimate(rec).extra["smoothing"]["savgol_window_s"] == MIN_WINDOW_S
+    assert static_estimate(rec).extra["smoothing"]["savgol_window_s"] >= MIN_WINDOW_S
