@@ -52,11 +52,10 @@ def test_ukf_tracks_a_slow_recording_and_records_its_choice():
 
 
 def test_static_window_candidates_start_at_the_floor():
+    from baroreflex.adaptive import WindowChoice
     from baroreflex.static_inverse import MIN_WINDOW_S, StaticConfig
     from baroreflex.static_inverse import estimate as static_estimate
     from baroreflex.synthetic import scenario
-
-    from baroreflex.adaptive import WindowChoice
 
     assert min(StaticConfig().window.grid_s) >= MIN_WINDOW_S
     rec = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
