@@ -4,7 +4,8 @@
 Calibration (``python -m comparisons.bench_conformal_bands --method algebraic --calibrate``):
 6 recordings of 600 s per scenario (slow, fast, beats, noisy, mismatch with its true
 parameters; seeds 900, 901), every scenario weighted equally; the adaptive smoothing window
-as by default. Held-out coverage: the same script without ``--calibrate`` (seeds 910, 911).
+as by default, and the scale follows it (fourth coefficient, :mod:`baroreflex.conformal`).
+Held-out coverage: the same script without ``--calibrate`` (seeds 910, 911).
 """
 
 from __future__ import annotations
@@ -12,10 +13,10 @@ from __future__ import annotations
 from baroreflex.conformal import ConformalTable, attach_conformal_band
 
 TABLE = ConformalTable(
-    coef={"Psp": (-1.017, 1.033, 0.421), "P": (-1.295, 1.060, 0.385)},
-    quantiles={"Psp": (1.232, 1.869, 2.493, 3.321, 4.075, 5.781),
-               "P": (1.218, 1.837, 2.448, 3.290, 4.009, 5.619)},
-    source="slow, fast, beats, noisy, mismatch; seeds 900, 901")
+    coef={"Psp": (-1.342, 0.931, 0.490, 0.155), "P": (-1.594, 0.957, 0.448, 0.155)},
+    quantiles={"Psp": (1.234, 1.874, 2.496, 3.321, 4.064, 5.703),
+               "P": (1.220, 1.840, 2.448, 3.276, 4.008, 5.529)},
+    source="slow, fast, beats, noisy, mismatch; seeds 900, 901; scale with the window")
 
 
 def attach_band(est, recording, band, metrics_config=None) -> None:

@@ -4,13 +4,16 @@ For estimators without a posterior (the amortized network, the algebraic inverse
 calibrated on simulated recordings whose truth is known. The score of a sample is
 |error| / u, with the scale [mmHg]
 
-    u = exp(b0) * sigma_hat^b1 * (g + G0)^b2,
+    u = exp(b0) * sigma_hat^b1 * (g + G0)^b2  [* w^b3],
 
 sigma_hat [bpm] the recording's noise level (:func:`baroreflex.noise.estimate_noise_bpm`) and
 g [mmHg/s] the local RMS, over ``SLOPE_WINDOW_S``, of the slope of the estimate itself (P_sp
 for the P_sp band, P for the P band). Errors grow with the noise and with how fast the
 estimate moves; a scale by sigma_hat alone over-covers where beat quantisation inflates
-sigma_hat and under-covers where the set-point moves fast. The half-width at level L is
+sigma_hat and under-covers where the set-point moves fast. For an estimator that smooths the
+heart rate over a window w [s] chosen per recording (the algebraic inverse), a fourth
+coefficient b3 lets the scale follow w: a short window lets noise into the estimate's slope,
+which the slope term would otherwise read as fast physiology. The half-width at level L is
 q(L) u, q the pooled quantile of the calibration scores.
 
 :func:`calibrate_table` fits (b0, b1, b2) by least squares of log |error| on
@@ -71,11 +74,23 @@ def local_slope_rms(t, x, window_s: float = SLOPE_WINDOW_S) -> np.ndarray:
     return np.sqrt(np.maximum(uniform_filter1d(slope**2, width, mode="nearest"), 0.0))
 
 
-def band_scale(t, x, sigma_bpm: float, coef) -> np.ndarray:
-    """The score scale u [mmHg] of estimate ``x`` at each sample, coefficients (b0, b1, b2)."""
-    b0, b1, b2 = coef
+def smoothing_window(est) -> float | None:
+    """The smoothing window [s] the estimate was made with, when it records one."""
+    w = (getattr(est, "extra", None) or {}).get("smoothing", {}).get("savgol_window_s")
+    return None if w is None else float(w)
+
+
+def band_scale(t, x, sigma_bpm: float, coef, window_s: float | None = None) -> np.ndarray:
+    """The score scale u [mmHg] of estimate ``x`` at each sample, coefficients (b0, b1, b2)
+    or (b0, b1, b2, b3) with the smoothing window ``window_s`` [s]."""
+    b0, b1, b2 = coef[:3]
     g = local_slope_rms(t, x)
-    return np.exp(b0) * max(sigma_bpm, 1e-3) ** b1 * (g + SLOPE_FLOOR) ** b2
+    u = np.exp(b0) * max(sigma_bpm, 1e-3) ** b1 * (g + SLOPE_FLOOR) ** b2
+    if len(coef) > 3:
+        if window_s is None:
+            raise ValueError("this band's scale needs the estimate's smoothing window")
+        u = u * window_s ** coef[3]
+    return u
 
 
 def recording_noise(recording) -> float:
@@ -93,10 +108,12 @@ def attach_conformal_band(est, recording, band: ConformalBand, table: ConformalT
     if band.level == 0 or not est.ok:
         return
     sigma = recording_noise(recording)
+    window = smoothing_window(est)
     bands = {}
     for name in VARIABLES:
         x = getattr(est, name)
-        half = table.quantile(name, band.level) * band_scale(est.t, x, sigma, table.coef[name])
+        half = table.quantile(name, band.level) * band_scale(est.t, x, sigma, table.coef[name],
+                                                             window)
         bands[f"{name}_lo"], bands[f"{name}_hi"] = x - half, x + half
     est.bands = bands
     est.extra["band"] = band_summary(
@@ -105,10 +122,12 @@ def attach_conformal_band(est, recording, band: ConformalBand, table: ConformalT
         f"simulations ({table.source})", noise_bpm=sigma, covers=covers)
 
 
-def calibrate_table(samples: dict, source: str = "", seed: int = 0) -> ConformalTable:
+def calibrate_table(samples: dict, source: str = "", seed: int = 0,
+                    with_window: bool = False) -> ConformalTable:
     """Fit a :class:`ConformalTable` from ``samples``: scenario -> list of
     (est, mask, sigma_bpm, errors), ``errors[name]`` the |error| of ``est.<name>`` at every
-    sample and ``mask`` the scored samples. Every scenario weighs the same."""
+    sample and ``mask`` the scored samples. Every scenario weighs the same. ``with_window``
+    adds the estimates' smoothing window as a fourth factor."""
     rng = np.random.default_rng(seed)
     coef, quantiles = {}, {}
     for name in VARIABLES:
@@ -117,17 +136,20 @@ def calibrate_table(samples: dict, source: str = "", seed: int = 0) -> Conformal
             n_total = sum(int(m.sum()) for _, m, _, _ in runs)
             for est, m, sigma, errors in runs:
                 g = local_slope_rms(est.t, getattr(est, name))[m]
-                X.append(np.column_stack([np.ones(g.size), np.full(g.size, np.log(sigma)),
-                                          np.log(g + SLOPE_FLOOR)]))
+                cols = [np.ones(g.size), np.full(g.size, np.log(sigma)), np.log(g + SLOPE_FLOOR)]
+                if with_window:
+                    cols.append(np.full(g.size, np.log(smoothing_window(est))))
+                X.append(np.column_stack(cols))
                 y.append(np.log(errors[name][m] + 1e-3))
                 w.append(np.full(g.size, 1.0 / n_total))
         sw = np.sqrt(np.concatenate(w))
         b = np.linalg.lstsq(np.vstack(X) * sw[:, None], np.concatenate(y) * sw, rcond=None)[0]
         coef[name] = tuple(round(float(c), 3) for c in b)
         pooled = np.concatenate([
-            rng.choice(np.concatenate([errors[name][m] / band_scale(est.t, getattr(est, name),
-                                                                    sigma, coef[name])[m]
-                                       for est, m, sigma, errors in runs]), 20000)
+            rng.choice(np.concatenate([
+                errors[name][m] / band_scale(est.t, getattr(est, name), sigma, coef[name],
+                                             smoothing_window(est))[m]
+                for est, m, sigma, errors in runs]), 20000)
             for runs in samples.values()])
         quantiles[name] = tuple(round(float(np.quantile(pooled, lv)), 3) for lv in LEVELS)
     return ConformalTable(coef, quantiles, source)

@@ -70,3 +70,23 @@ def test_algebraic_band_orders_and_covers(fast_recordings):
     assert np.all(w50 < w90)
     off = estimate(fast_recordings[0], config=AlgebraicConfig(band=ConformalBand(0.0)))
     assert off.bands == {} and "band" not in off.extra
+
+
+def test_calibration_with_the_smoothing_window_recovers_its_exponent():
+    rng = np.random.default_rng(5)
+    b = (-1.2, 0.9, 0.4, 0.3)
+    t = np.arange(0.0, 600.0, 0.2)
+    samples = {}
+    for name, amp in (("calm", 0.5), ("busy", 4.0)):
+        runs = []
+        for sigma, window in ((0.5, 20.0), (1.0, 5.0), (3.0, 32.0), (1.0, 12.7)):
+            x = 100 + amp * np.sin(2 * np.pi * t / 30.0) * (1 + t / 600)
+            est = SimpleNamespace(t=t, P=x, Psp=x,
+                                  extra={"smoothing": {"savgol_window_s": window}})
+            u = (np.exp(b[0]) * sigma ** b[1] * (local_slope_rms(t, x) + SLOPE_FLOOR) ** b[2]
+                 * window ** b[3])
+            errors = {k: np.abs(u * rng.normal(size=t.size)) for k in ("P", "Psp")}
+            runs.append((est, np.ones(t.size, bool), sigma, errors))
+        samples[name] = runs
+    table = calibrate_table(samples, with_window=True)
+    np.testing.assert_allclose(table.coef["P"], (b[0] - 0.635, *b[1:]), atol=0.03)
