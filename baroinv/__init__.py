@@ -23,6 +23,7 @@ from baroreflex.estimate import read_estimate as load_estimate
 from baroreflex.left_inverse import Margins
 from baroreflex.methods import Method
 from baroreflex.methods import register as register_method
+from baroreflex.methods import unregister as unregister_method
 from baroreflex.parameters import Parameters
 from baroreflex.recording import Recording, RecordingError
 
@@ -32,7 +33,7 @@ __all__ = [
     "Calibration", "Estimate", "Flag", "Margins", "Method", "Parameters", "Recording",
     "RecordingError", "Status", "PIISNE", "__version__", "calibrate", "check", "compare",
     "estimate", "ingest", "load_estimate", "methods", "read_recording", "register_method",
-    "simulate", "stability", "train", "validate_bp",
+    "simulate", "stability", "train", "unregister_method", "validate_bp",
 ]
 
 

@@ -6,14 +6,21 @@ TOML table ``[<section>]``). Entries name their code as ``"module:attribute"`` a
 on first use, so the registry sits in the physics core without importing the packages above
 it (CasADi, PyTorch) until a method is actually run, and ``baroinv --help`` stays fast.
 
-Third-party or notebook estimators join with :func:`register`.
+Third-party or notebook estimators join with :func:`register`. Registrations beyond the
+built-in methods are also written to the environment (``BAROINV_EXTRA_METHODS``, JSON), so
+worker processes started by spawn (:mod:`baroreflex.batch`) see them too.
 """
 
 from __future__ import annotations
 
 import importlib
+import json
+import os
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+
+#: environment variable carrying registrations beyond the built-in methods to child processes
+EXTRA_METHODS_VARIABLE = "BAROINV_EXTRA_METHODS"
 
 
 def _resolve(target: str):
@@ -54,12 +61,36 @@ class Method:
 _REGISTRY: dict[str, Method] = {}
 
 
+_BUILT_IN: set[str] = set()
+
+
 def register(method: Method, *, replace: bool = False) -> Method:
     """Add ``method`` to the registry (``replace=True`` to overwrite a name)."""
     if method.name in _REGISTRY and not replace:
         raise ValueError(f"a method named {method.name!r} is already registered")
     _REGISTRY[method.name] = method
+    if (_BUILT_IN and method.name not in _BUILT_IN) or replace:
+        extra = {m["name"]: m for m in _extra_from_environment()}
+        extra[method.name] = asdict(method)
+        os.environ[EXTRA_METHODS_VARIABLE] = json.dumps(list(extra.values()))
     return method
+
+
+def unregister(name: str) -> None:
+    """Remove a method added with :func:`register` (built-in methods stay)."""
+    if name in _BUILT_IN:
+        raise ValueError(f"{name!r} is a built-in method")
+    _REGISTRY.pop(name, None)
+    extra = [m for m in _extra_from_environment() if m.get("name") != name]
+    os.environ[EXTRA_METHODS_VARIABLE] = json.dumps(extra)
+
+
+def _extra_from_environment() -> list[dict]:
+    try:
+        entries = json.loads(os.environ.get(EXTRA_METHODS_VARIABLE, "[]"))
+        return [e for e in entries if isinstance(e, dict)]
+    except ValueError:
+        return []
 
 
 def get(name: str) -> Method:
@@ -100,3 +131,9 @@ for _m in (
            "unscented Kalman filter + RTS smoother (filterpy), P_sp a random walk"),
 ):
     register(_m)
+_BUILT_IN.update(_REGISTRY)
+for _entry in _extra_from_environment():  # registered in a parent process
+    try:
+        register(Method(**_entry), replace=True)
+    except TypeError:
+        continue

@@ -24,3 +24,24 @@ def test_workers_take_a_share_of_the_cores_without_hanging():
     assert [r.status for r in summary.results] == ["done"] * 4
     assert {r.info["omp"] for r in summary.results} == {str(share)}
     assert {r.info["torch"] for r in summary.results} == {share}
+
+
+def method_names(name):
+    from baroreflex import methods
+
+    return TaskResult(name, "done", "", {"names": methods.names()})
+
+
+def test_spawned_workers_see_methods_registered_in_the_parent():
+    from baroreflex import methods
+
+    m = methods.Method("static_copy", "baroreflex.static_inverse:estimate",
+                       "baroreflex.static_inverse:StaticConfig", "static_copy", "a copy")
+    methods.register(m)
+    try:
+        summary = run_batch(method_names, [("a", ("a",))], jobs=1, progress=False)
+        assert "static_copy" in summary.results[0].info["names"]
+    finally:
+        methods.unregister("static_copy")
+    summary = run_batch(method_names, [("b", ("b",))], jobs=1, progress=False)
+    assert "static_copy" not in summary.results[0].info["names"]

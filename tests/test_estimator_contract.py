@@ -89,6 +89,6 @@ def test_a_custom_method_joins_the_registry(recording):
         est = methods.get("algebraic_copy").estimate(recording)
         assert est.ok
     finally:
-        methods._REGISTRY.pop("algebraic_copy")
+        methods.unregister("algebraic_copy")
     with pytest.raises(ValueError, match="unknown method 'algebraic_copy'"):
         methods.get("algebraic_copy")
