@@ -83,8 +83,12 @@ def smoothing_window(est) -> float | None:
 def band_scale(t, x, sigma_bpm: float, coef, window_s: float | None = None) -> np.ndarray:
     """The score scale u [mmHg] of estimate ``x`` at each sample, coefficients (b0, b1, b2)
     or (b0, b1, b2, b3) with the smoothing window ``window_s`` [s]."""
+    return _scale_of_slope(local_slope_rms(t, x), sigma_bpm, coef, window_s)
+
+
+def _scale_of_slope(g, sigma_bpm: float, coef, window_s: float | None) -> np.ndarray:
+    """u from the local RMS slope ``g`` [mmHg/s] (see :func:`band_scale`)."""
     b0, b1, b2 = coef[:3]
-    g = local_slope_rms(t, x)
     u = np.exp(b0) * max(sigma_bpm, 1e-3) ** b1 * (g + SLOPE_FLOOR) ** b2
     if len(coef) > 3:
         if window_s is None:
@@ -131,25 +135,27 @@ def calibrate_table(samples: dict, source: str = "", seed: int = 0,
     rng = np.random.default_rng(seed)
     coef, quantiles = {}, {}
     for name in VARIABLES:
+        # scored samples of every run: (scenario, slope g, sigma, window, |error|)
+        scored = [(scenario, local_slope_rms(est.t, getattr(est, name))[m], sigma,
+                   smoothing_window(est), errors[name][m])
+                  for scenario, runs in samples.items() for est, m, sigma, errors in runs]
         X, y, w = [], [], []
-        for runs in samples.values():
-            n_total = sum(int(m.sum()) for _, m, _, _ in runs)
-            for est, m, sigma, errors in runs:
-                g = local_slope_rms(est.t, getattr(est, name))[m]
+        for scenario in samples:
+            n_total = sum(g.size for sc, g, *_ in scored if sc == scenario)
+            for _, g, sigma, window, err in (r for r in scored if r[0] == scenario):
                 cols = [np.ones(g.size), np.full(g.size, np.log(sigma)), np.log(g + SLOPE_FLOOR)]
                 if with_window:
-                    cols.append(np.full(g.size, np.log(smoothing_window(est))))
+                    cols.append(np.full(g.size, np.log(window)))
                 X.append(np.column_stack(cols))
-                y.append(np.log(errors[name][m] + 1e-3))
+                y.append(np.log(err + 1e-3))
                 w.append(np.full(g.size, 1.0 / n_total))
         sw = np.sqrt(np.concatenate(w))
         b = np.linalg.lstsq(np.vstack(X) * sw[:, None], np.concatenate(y) * sw, rcond=None)[0]
         coef[name] = tuple(round(float(c), 3) for c in b)
         pooled = np.concatenate([
-            rng.choice(np.concatenate([
-                errors[name][m] / band_scale(est.t, getattr(est, name), sigma, coef[name],
-                                             smoothing_window(est))[m]
-                for est, m, sigma, errors in runs]), 20000)
-            for runs in samples.values()])
+            rng.choice(np.concatenate([err / _scale_of_slope(g, sigma, coef[name], window)
+                                       for sc, g, sigma, window, err in scored
+                                       if sc == scenario]), 20000)
+            for scenario in samples])
         quantiles[name] = tuple(round(float(np.quantile(pooled, lv)), 3) for lv in LEVELS)
     return ConformalTable(coef, quantiles, source)

@@ -181,11 +181,12 @@ def band_inverse(ab: np.ndarray, block: int = 3) -> tuple[np.ndarray, np.ndarray
     m = block
     nb = -(-n // m)  # blocks; the last one is padded with identity rows
     B = (m - 1 + u) // m  # blocks right of the diagonal reached by the band
-    padded = np.zeros((u + 1, nb * m + (B + 1) * m))
+    padded = np.zeros((u + 1, nb * m))
     padded[:, :n] = ab
     padded[u, n:] = 1.0
-    U = cholesky_banded(padded[:, : nb * m], lower=False)
-    U = np.concatenate([U, np.zeros((u + 1, (B + 1) * m))], axis=1)
+    # zero columns past the end: the blocks of the last rows read up to B + 1 blocks ahead
+    U = np.concatenate([cholesky_banded(padded, lower=False),
+                        np.zeros((u + 1, (B + 1) * m))], axis=1)
     # R[k, r, c] = U[m k + r, m k + c], c < m (B + 1)
     R = np.zeros((nb, m, m * (B + 1)))
     starts = m * np.arange(nb)
