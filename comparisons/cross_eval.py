@@ -72,25 +72,28 @@ def reference_rows(recordings: list[Recording], params, references=REFERENCES) -
     """Rows of ``cross_long.csv`` for registered methods applied to every recording with
     their defaults (source = the method's name)."""
     from baroreflex import methods
-    from baroreflex.metrics import score_estimate
 
     rows = []
     for name in references:
         method = methods.get(name)
         for tgt in recordings:
             est = method.estimate(tgt, params, method.default_config())
-            if not est.ok:
-                continue
-            for var, m in score_estimate(tgt, est).items():
-                rows.append({"source": name, "target": tgt.name, "variable": var,
-                             "smape": m["smape"], "nrmse": m["nrmse"],
-                             "outside_training_range": float("nan")})
+            if est.ok:
+                rows += score_rows(name, tgt, est, float("nan"))
     return rows
+
+
+def score_rows(source: str, target: Recording, est, outside: float) -> list[dict]:
+    """One ``cross_long.csv`` row per scored variable of ``est`` on ``target``."""
+    from baroreflex.metrics import score_estimate
+
+    return [{"source": source, "target": target.name, "variable": var, "smape": m["smape"],
+             "nrmse": m["nrmse"], "outside_training_range": outside}
+            for var, m in score_estimate(target, est).items()]
 
 
 def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
                progress: bool = True, references=REFERENCES) -> dict:
-    from baroreflex.metrics import score_estimate
     from neural.estimator import PIISNE
 
     out = Path(out)
@@ -105,11 +108,8 @@ def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
         model = PIISNE.load(out / "models" / f"{src.name}.pt", device="cpu")
         for tgt in recordings:
             est = model.estimate(tgt)
-            for var, m in score_estimate(tgt, est).items():
-                rows.append({"source": src.name, "target": tgt.name, "variable": var,
-                             "smape": m["smape"], "nrmse": m["nrmse"],
-                             "outside_training_range": est.extra[
-                                 "frac_outside_training_H_range"]})
+            rows += score_rows(src.name, tgt, est,
+                               est.extra["frac_outside_training_H_range"])
     rows += reference_rows(recordings, params, references)
     _write_rows(out / "cross_long.csv", rows)
     _write_rows(out / "failures.csv", [{"source": r.name, "message": r.message}

@@ -72,9 +72,10 @@ def study_recording(rec, method: str, params: Parameters, oracle: bool = True,
     base = {"scenario": scenario, "recording": rec.name}
     est = default_est if default_est is not None else m.estimate(rec, params=params)
     rows = [{**base, "method": method, **_scores(est)}]
-    if oracle and oracle_configs(method):
+    grid = oracle_configs(method) if oracle else []
+    if grid:
         best = None
-        for label, cfg in oracle_configs(method):
+        for label, cfg in grid:
             s = _scores(m.estimate(rec, params=params, config=cfg))
             if not s["failed"] and (best is None or s["Psp_smape"] < best["Psp_smape"]):
                 best = {**s, "setting": label}
