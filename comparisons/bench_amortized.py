@@ -12,7 +12,8 @@ streams ([seed, index, scenario]) are not those of training (``neural.windowed_d
 
 Methods: amortized (shipped weights), faithful PIISNE (trained per recording, on that
 recording, on the first ``--faithful-n`` recordings of each scenario: ~15 s or more each),
-algebraic and OCP with their defaults, and the quasi-static formula (the floor). Scores:
+algebraic and OCP with their defaults, and the registered static method (the quasi-static
+formula on its data-chosen smoothing: the floor). Scores:
 P_sp and P SMAPE and NRMSE, mean and std over recordings (the metrics' default trimming).
 Then: inference time of the amortized network on a 7501-sample recording (median of
 repeats) and a folder of ``--folder`` recordings through ``baroinv solve``.
@@ -34,7 +35,6 @@ import numpy as np
 
 from baroreflex.metrics import score
 from baroreflex.parameters import Parameters
-from baroreflex.preprocess import filter_heart_rate
 from baroreflex.synthetic import Fast, Slow, scenario
 
 TEST_SEEDS = (101, 102, 103)
@@ -73,15 +73,6 @@ def true_params(rec) -> Parameters:
     return Parameters.from_dict(rec.metadata["true_params"])
 
 
-def static_estimate(rec, p: Parameters) -> dict:
-    """The quasi-static formula on the default-preprocessed heart rate -> {P, Psp, t}."""
-    from neural.quasi_static import quasi_static
-
-    f = filter_heart_rate(rec)
-    _, P, Psp = quasi_static(f.H, p)
-    return {"t": f.t, "P": P, "Psp": Psp}
-
-
 def run_method(method, rec, p, amortized):
     """-> {"t", "P", "Psp", "seconds"} of ``method`` on ``rec`` with parameters ``p``."""
     start = time.perf_counter()
@@ -108,7 +99,10 @@ def run_method(method, rec, p, amortized):
         e = estimate(rec, params=p)
         out = {"t": e.t, "P": e.P, "Psp": e.Psp}
     else:
-        out = static_estimate(rec, p)
+        from baroreflex.static_inverse import estimate
+
+        e = estimate(rec, params=p)
+        out = {"t": e.t, "P": e.P, "Psp": e.Psp}
     out["seconds"] = time.perf_counter() - start
     return out
 

@@ -7,7 +7,9 @@ The parameters (nominal, ``[params]`` or calibrated) are the network's inputs; p
 outside the prior are refused (``ParameterPrior.check``), never extrapolated. Samples whose
 quasi-static s of the input heart rate falls outside the training band [0.05, 0.95] (the
 truth's band in every training draw) are counted in ``frac_input_outside_training_band``
-and make the status "success_with_flags".
+and make the status "success_with_flags"; so does a recording whose context (noise level,
+band powers: ``neural.context``) lies outside the range the training set covered (the network
+then sees the nearest trained value).
 """
 
 from __future__ import annotations
@@ -17,15 +19,16 @@ import time
 import numpy as np
 import torch
 
-from baroreflex.estimate import Estimate, finish_estimate
+from baroreflex.estimate import Estimate, Status, finish_estimate
 from baroreflex.left_inverse import Margins
 from baroreflex.parameters import Parameters
 from baroreflex.recording import Recording
 from neural import losses as L
 from neural.amortized_checkpoint import load_amortized, save_amortized
+from neural.context import NAMES as CONTEXT_NAMES
 from neural.prior import ParameterPrior
 from neural.train import pick_device
-from neural.windowed import TorchParams, WindowedNet, features, to_physical
+from neural.windowed import TorchParams, WindowedNet, conditioning, features, to_physical
 from neural.windowed_data import input_preprocessing, smoothed_input
 
 METHOD = "piisne"
@@ -55,10 +58,10 @@ class AmortizedPIISNE:
         """t [s], H_in (smoothed input), H_hat [bpm], P, Psp [mmHg], s, Y [s^-2], D."""
         p = params or Parameters()
         self.prior.check(p, f"{recording.name}: ")
-        t, H_in, _ = smoothed_input(recording)
+        t, H_in, _, context = smoothed_input(recording)
         dev = next(self.net.parameters()).device
         f = torch.float32
-        theta = torch.as_tensor(self.prior.normalise(p)[None], dtype=f, device=dev)
+        theta = conditioning(self.net, self.prior, [p], self.clipped(context)[None], dev)
         with torch.no_grad():
             x = features(torch.as_tensor(H_in[None], dtype=torch.float64, device=dev),
                          TorchParams.of([p], device=dev, dtype=torch.float64)).to(f)
@@ -72,8 +75,30 @@ class AmortizedPIISNE:
                        torch.as_tensor(dH), p)
         arr.update({k: ph[k].numpy() for k in ("s", "Y", "D")})
         arr["s_qs"] = 1.0 / (1.0 + np.exp(-3.0 * x[0, 3].double().cpu().numpy()))
-        arr.update(t=t, H_in=H_in)
+        arr.update(t=t, H_in=H_in, context=context)
         return arr
+
+    def clipped(self, context: np.ndarray) -> np.ndarray:
+        """The context held inside the range seen in training: beyond it the network sees
+        the nearest trained value rather than a linear extrapolation of its FiLM (and the
+        estimate is flagged, :meth:`context_outside_training`)."""
+        rng = self.info.get("context_range")
+        return np.clip(context, rng["low"], rng["high"]) if rng else context
+
+    def context_outside_training(self, context) -> list[str]:
+        """Which of a recording's context values (``neural.context``) lie outside the range
+        seen in training, as readable notes (empty when inside, or for a network without
+        context)."""
+        rng = self.info.get("context_range")
+        if not self.net.n_context or not rng:
+            return []
+        out = []
+        for name, c, lo, hi in zip(rng["names"], context, rng["low"], rng["high"],
+                                   strict=True):
+            if not lo <= c <= hi:
+                out.append(f"{name} {np.exp(2 * c):.3g} bpm outside the training range "
+                           f"[{np.exp(2 * lo):.3g}, {np.exp(2 * hi):.3g}]")
+        return out
 
     def estimate(self, recording: Recording, params: Parameters | None = None,
                  margins: Margins | None = None) -> Estimate:
@@ -85,11 +110,17 @@ class AmortizedPIISNE:
         seconds = time.perf_counter() - start
         lo, hi = TRAINING_S_BAND
         outside = float(np.mean((a["s_qs"] < lo) | (a["s_qs"] > hi)))
-        note = (f"{100 * outside:.1f} % of samples outside the training band of the heart rate"
-                if outside > 0 else "")
-        return finish_estimate(
+        notes = [f"{100 * outside:.1f} % of samples outside the training band of the heart "
+                 "rate"] if outside > 0 else []
+        notes += self.context_outside_training(a["context"])
+        est = finish_estimate(
             recording, method=METHOD, t=a["t"], H=a["H"], P=a["P"], Psp=a["Psp"], s=a["s"],
             Y=a["Y"], params=p, margins=margins or self.margins,
-            config={"kind": KIND, **self.config}, seconds=seconds, message=note,
+            config={"kind": KIND, **self.config}, seconds=seconds, message="; ".join(notes),
             extra={"kind": KIND, "frac_input_outside_training_band": outside,
+                   "context_bpm": {k: float(np.exp(2 * c)) for k, c in
+                                   zip(CONTEXT_NAMES, a["context"], strict=True)},
                    "training": {k: v for k, v in self.info.items() if k != "history"}})
+        if notes and est.status == Status.SUCCESS:
+            est.status = Status.FLAGGED
+        return est

@@ -15,9 +15,9 @@ from baroreflex.conformal import ConformalBand, ConformalTable, attach_conformal
 __all__ = ["ConformalBand", "TABLE", "attach_band", "score_quantiles"]
 
 TABLE = ConformalTable(
-    coef={"Psp": (-0.989, 0.733, 0.494), "P": (-1.183, 0.785, 0.461)},
-    quantiles={"Psp": (1.243, 1.850, 2.411, 3.107, 3.701, 4.869),
-               "P": (1.261, 1.854, 2.416, 3.151, 3.749, 4.927)},
+    coef={"Psp": (-1.015, 0.828, 0.472), "P": (-1.242, 0.856, 0.448)},
+    quantiles={"Psp": (1.259, 1.871, 2.448, 3.175, 3.823, 5.02),
+               "P": (1.229, 1.846, 2.422, 3.176, 3.828, 5.092)},
     source="slow, fast, beats, noisy, mismatch; seeds 900, 901")
 
 

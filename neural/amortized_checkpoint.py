@@ -54,7 +54,7 @@ def load_amortized(path, device="cpu") -> dict:
     try:
         arch = blob["architecture"]
         net = WindowedNet(int(arch["width"]), tuple(int(d) for d in arch["dilations"]),
-                          bool(arch["causal"])).to(device)
+                          bool(arch["causal"]), int(arch.get("n_context", 0))).to(device)
         net.load_state_dict(blob["state_dict"])
         spread = {k: float(v) for k, v in blob["prior"]["spread"].items()}
         prior = ParameterPrior(spread=spread, eps_deg=float(blob["prior"]["eps_deg"]))

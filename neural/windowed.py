@@ -9,7 +9,9 @@ Inputs, per sample (channels, all dimensionless):
     l_qs    = logit(s_qs) / 3
 
 and the ten model parameters, each mapped to [-1, 1] across the training prior
-(``neural.prior``), which scale and shift every block's features (FiLM). The outputs are
+(``neural.prior``), with (``n_context`` > 0) the recording-level context of
+``neural.context`` (noise level and band powers), which scale and shift every block's
+features (FiLM). The outputs are
 corrections to the backbone,
 
     H_hat   = H + 5 o_H          [bpm]      (the denoised heart rate)
@@ -32,6 +34,7 @@ right-hand side.
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -105,13 +108,15 @@ def _silu_with_tangent(z, dz):
 class WindowedNet(nn.Module):
     """Dilated residual temporal CNN with FiLM conditioning on the parameters."""
 
-    def __init__(self, width: int = 32, dilations=(1, 2, 4, 8, 16, 32), causal: bool = False):
+    def __init__(self, width: int = 32, dilations=(1, 2, 4, 8, 16, 32), causal: bool = False,
+                 n_context: int = 0):
         super().__init__()
         self.width, self.dilations, self.causal = int(width), tuple(dilations), bool(causal)
+        self.n_context = int(n_context)
         self.lift = nn.Conv1d(N_FEATURES, width, 1)
         self.convs = nn.ModuleList(nn.Conv1d(width, width, 3, dilation=d) for d in dilations)
         self.mixes = nn.ModuleList(nn.Conv1d(width, width, 1) for _ in dilations)
-        self.film = nn.Linear(N_PARAMS, 2 * width * len(dilations))
+        self.film = nn.Linear(N_PARAMS + self.n_context, 2 * width * len(dilations))
         self.head = nn.Conv1d(width, 3, 1)
         nn.init.zeros_(self.film.weight)
         nn.init.zeros_(self.film.bias)
@@ -119,7 +124,8 @@ class WindowedNet(nn.Module):
         nn.init.zeros_(self.head.bias)
 
     def architecture(self) -> dict:
-        return {"width": self.width, "dilations": list(self.dilations), "causal": self.causal}
+        return {"width": self.width, "dilations": list(self.dilations), "causal": self.causal,
+                "n_context": self.n_context}
 
     @property
     def half_width(self) -> int:
@@ -139,8 +145,9 @@ class WindowedNet(nn.Module):
         return x[..., 2 * d:] if self.causal else x[..., d:-d]
 
     def forward_with_tangent(self, x, dx, theta):
-        """Padded inputs x, dx/dt (B, 4, T + sum(padding)), parameters theta (B, 10) ->
-        outputs o and do/dt (B, 3, T)."""
+        """Padded inputs x, dx/dt (B, 4, T + sum(padding)), conditioning theta (B, 10 +
+        n_context: the normalised parameters, then the recording's context) -> outputs o and
+        do/dt (B, 3, T)."""
         film = self.film(theta).view(theta.shape[0], len(self.dilations), 2, self.width, 1)
         z, dz = self.lift(x), F.conv1d(dx, self.lift.weight)
         for k, (conv, mix) in enumerate(zip(self.convs, self.mixes, strict=True)):
@@ -165,6 +172,17 @@ class WindowedNet(nn.Module):
         """The samples of a padded sequence that the outputs align with."""
         before, after = self.receptive_padding()
         return x_padded[..., before:x_padded.shape[-1] - after]
+
+
+def conditioning(net: WindowedNet, prior, params, context, device,
+                 dtype=torch.float32) -> torch.Tensor:
+    """The FiLM input (B, 10 + n_context): normalised parameters, then (when the network
+    takes it) each recording's context (B, N_CONTEXT)."""
+    rows = np.stack([prior.normalise(p) for p in params])
+    if net.n_context:
+        rows = np.concatenate([rows, np.asarray(context, float).reshape(len(params), -1)],
+                              axis=1)
+    return torch.as_tensor(rows, dtype=dtype, device=device)
 
 
 def to_physical(o, do, x, dx) -> dict:

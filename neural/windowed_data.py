@@ -26,6 +26,7 @@ from baroreflex.recording import Recording
 from baroreflex.simulate import simulate
 from baroreflex.synthetic import StackedParameters, SyntheticConfig, corrupt
 from baroreflex.units import hz_to_bpm
+from neural.context import context_features
 from neural.prior import ParameterPrior, RandomisedFast, RandomisedSlow
 
 
@@ -64,14 +65,17 @@ class TrainingSet:
     H: np.ndarray
     P: np.ndarray
     Psp: np.ndarray
+    context: np.ndarray  # (N, N_CONTEXT): ``neural.context`` of each recording
     params: list
     dropped: int = 0
 
 
-def smoothed_input(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(t [s], H [bpm], dH/dt [bpm/s]) of the network's preprocessing of ``rec``."""
+def smoothed_input(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(t [s], H [bpm], dH/dt [bpm/s], context) of the network's preprocessing of ``rec``;
+    ``context`` is the recording-level conditioning of ``neural.context``."""
     f = filter_heart_rate(rec, input_preprocessing())
-    return f.t, hz_to_bpm(f.H), hz_to_bpm(f.dH)
+    H_in = hz_to_bpm(f.H)
+    return f.t, H_in, hz_to_bpm(f.dH), context_features(f.H_measured, H_in, f.dt)
 
 
 def _corruption(rng, cfg: DataConfig, duration_s: float) -> SyntheticConfig:
@@ -89,7 +93,7 @@ def simulate_training_set(cfg: DataConfig, seed: int, progress=None) -> Training
     t_fine = np.arange(0.0, cfg.duration_s + 0.5 * cfg.dt_sim_s, cfg.dt_sim_s)
     slow = RandomisedSlow(duration_s=cfg.duration_s, prior=cfg.prior)
     fast = RandomisedFast(duration_s=cfg.duration_s, prior=cfg.prior)
-    out = {k: [] for k in ("H_in", "dH_in", "H", "P", "Psp", "params")}
+    out = {k: [] for k in ("H_in", "dH_in", "H", "P", "Psp", "context", "params")}
     dropped, t_out = 0, None
     for first in range(0, cfg.n_recordings, cfg.batch):
         idx = range(first, min(cfg.n_recordings, first + cfg.batch))
@@ -111,9 +115,9 @@ def simulate_training_set(cfg: DataConfig, seed: int, progress=None) -> Training
                 continue
             H_true = hz_to_bpm(traj.H[j])
             H_meas, _ = corrupt(t_out, H_true, _corruption(rng, cfg, cfg.duration_s), rng)
-            _, H_in, dH_in = smoothed_input(Recording(t_out, H_meas, name="train"))
+            _, H_in, dH_in, ctx = smoothed_input(Recording(t_out, H_meas, name="train"))
             for k, v in (("H_in", H_in), ("dH_in", dH_in), ("H", H_true), ("P", traj.P[j]),
-                         ("Psp", traj.Psp[j]), ("params", ps[j])):
+                         ("Psp", traj.Psp[j]), ("context", ctx), ("params", ps[j])):
                 out[k].append(v)
         if progress is not None:
             progress(len(idx))

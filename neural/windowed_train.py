@@ -30,14 +30,21 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
 import torch
 
 from baroreflex.left_inverse import Margins
 from neural import losses as L
+from neural.context import N_CONTEXT
+from neural.context import NAMES as CONTEXT_NAMES
 from neural.prior import NAMES, ParameterPrior
 from neural.train import pick_device
-from neural.windowed import TorchParams, WindowedNet, features_with_tangent, to_physical
+from neural.windowed import (
+    TorchParams,
+    WindowedNet,
+    conditioning,
+    features_with_tangent,
+    to_physical,
+)
 from neural.windowed_data import DataConfig, TrainingSet, simulate_training_set
 
 VALIDATION_OFFSET = 10_000
@@ -53,6 +60,7 @@ class AmortizedConfig:
     width: int = 32
     dilations: tuple[int, ...] = (1, 2, 4, 8, 16, 32)
     causal: bool = False
+    context: bool = True  # condition on the recording-level context (``neural.context``)
     steps: int = 1000
     batch_size: int = 8
     crop: int = 384
@@ -77,7 +85,7 @@ class Tensors:
 
     x: torch.Tensor  # (N, 4, T + pad) features, padded
     dx: torch.Tensor  # (N, 4, T + pad) their time derivatives [1/s]
-    theta: torch.Tensor  # (N, 10) normalised parameters
+    theta: torch.Tensor  # (N, 10 + n_context) normalised parameters and context
     values: torch.Tensor  # (N, 10) parameters in their units
     H: torch.Tensor  # (N, T) bpm
     P: torch.Tensor
@@ -90,8 +98,7 @@ def to_tensors(ts: TrainingSet, net: WindowedNet, prior: ParameterPrior, device)
     H_in = torch.as_tensor(ts.H_in, dtype=f, device=device)
     dH_in = torch.as_tensor(ts.dH_in, dtype=f, device=device)
     x, dx = features_with_tangent(H_in, dH_in, tp)
-    theta = torch.as_tensor(np.stack([prior.normalise(p) for p in ts.params]), dtype=f,
-                            device=device)
+    theta = conditioning(net, prior, ts.params, ts.context, device)
     values = torch.tensor([[getattr(p, k) for k in NAMES] for p in ts.params], dtype=f,
                           device=device)
     return Tensors(net.pad(x), net.pad(dx), theta, values,
@@ -142,7 +149,8 @@ def train_amortized(cfg: AmortizedConfig, progress: bool = True,
     torch.manual_seed(cfg.seed)
     device = pick_device(cfg.device)
     start = time.perf_counter()
-    net = WindowedNet(cfg.width, cfg.dilations, cfg.causal).to(device)
+    net = WindowedNet(cfg.width, cfg.dilations, cfg.causal,
+                      N_CONTEXT if cfg.context else 0).to(device)
     prior = cfg.data.prior
     with tqdm(total=cfg.data.n_recordings + cfg.n_validation, desc="simulate training set",
               unit="rec", disable=not progress, leave=False) as bar:
@@ -209,4 +217,8 @@ def train_amortized(cfg: AmortizedConfig, progress: bool = True,
             "device": str(device), "threads": cfg.threads,
             "n_train_recordings": int(n), "dropped_draws": int(ts.dropped),
             "n_weights": int(sum(p.numel() for p in net.parameters()))}
+    if net.n_context:
+        info["context_range"] = {"names": list(CONTEXT_NAMES),
+                                 "low": ts.context.min(axis=0).tolist(),
+                                 "high": ts.context.max(axis=0).tolist()}
     return net, info

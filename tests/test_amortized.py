@@ -9,6 +9,7 @@ from baroreflex.parameters import Parameters
 from neural.amortized import AmortizedPIISNE
 from neural.amortized_checkpoint import load_amortized, shipped_weights
 from neural.checkpoint import CheckpointError, checkpoint_kind, load_checkpoint
+from neural.context import FLOOR_BPM, N_CONTEXT, band_rms, context_features
 from neural.prior import ParameterPrior
 from neural.quasi_static import quasi_static
 from neural.windowed import TorchParams, WindowedNet, features_with_tangent, to_physical
@@ -98,6 +99,27 @@ def test_prior_refuses_parameters_outside_it():
     assert np.all(np.abs([prior.normalise(p) for p in draws]) <= 1.0)
 
 
+def test_band_rms_of_sinusoids_by_parseval():
+    dt = 0.2
+    t = np.arange(0.0, 600.0, dt)  # whole periods of both tones
+    x = 3.0 * np.sin(2 * np.pi * 0.1 * t) + 1.5 * np.cos(2 * np.pi * 0.25 * t) + 0.01 * t
+    # the trend fit takes a sliver of the sine (its projection on t): 2e-4 here
+    assert band_rms(x, dt, (0.04, 0.15)) == pytest.approx(3.0 / np.sqrt(2), rel=1e-3)
+    assert band_rms(x, dt, (0.15, 0.5)) == pytest.approx(1.5 / np.sqrt(2), rel=1e-3)
+    assert band_rms(x, dt, (0.3, 2.5)) < 5e-3
+
+
+@pytest.mark.parametrize("sigma", [0.5, 1.0, 3.0])
+def test_context_sees_the_noise_level_and_the_band_power(sigma):
+    dt, rng = 0.2, np.random.default_rng(5)
+    t = np.arange(0.0, 600.0, dt)
+    clean = 100.0 + 4.0 * np.sin(2 * np.pi * 0.1 * t)
+    c = context_features(clean + sigma * rng.standard_normal(t.size), clean, dt)
+    assert np.exp(2 * c[0]) == pytest.approx(sigma, rel=0.15)
+    assert np.exp(2 * c[1]) == pytest.approx(4.0 / np.sqrt(2), rel=1e-3)
+    assert c[2] == pytest.approx(np.log(FLOOR_BPM) / 2)  # nothing in the band: the floor
+
+
 def _tiny_config(**changes):
     data = DataConfig(n_recordings=8, duration_s=120.0, batch=8)
     return AmortizedConfig(**{"data": data, "n_validation": 4, "width": 8,
@@ -148,6 +170,7 @@ def test_checkpoint_round_trip_and_refusals(tiny, tmp_path):
     a, b = tiny.predict_arrays(rec, p), loaded.predict_arrays(rec, p)
     np.testing.assert_array_equal(a["Psp"], b["Psp"])
     assert loaded.prior == tiny.prior
+    assert loaded.net.n_context == tiny.net.n_context == N_CONTEXT
     with pytest.raises(CheckpointError, match="amortized PIISNE checkpoint, not a faithful"):
         load_checkpoint(path)
     bad = tmp_path / "bad.pt"
@@ -170,6 +193,21 @@ def test_checkpoint_round_trip_and_refusals(tiny, tmp_path):
         load_amortized(bad)
     with pytest.raises(ValueError, match="outside the amortized network's training prior"):
         loaded.estimate(rec, Parameters(DeltaV=80.0))
+
+
+def test_a_recording_outside_the_training_context_is_flagged(tiny):
+    from baroreflex.estimate import Status
+    from baroreflex.recording import Recording
+    from baroreflex.synthetic import scenario
+
+    rec = next(scenario("slow", duration_s=120.0).recordings(1, seed=6))
+    rng = np.random.default_rng(0)
+    noisy = Recording(rec.t, rec.H + 12.0 * rng.standard_normal(rec.t.size), name="noisy")
+    est = tiny.estimate(noisy)
+    assert "noise" in est.message and "outside the training range" in est.message
+    assert est.status == Status.FLAGGED
+    assert est.extra["context_bpm"]["noise"] == pytest.approx(12.0, rel=0.15)
+    assert not tiny.context_outside_training(tiny.info["context_range"]["low"])
 
 
 @pytest.mark.skipif(not shipped_weights().is_file(), reason="no shipped amortized weights")
