@@ -14,7 +14,8 @@ used as measurements (predict only).
 The random-walk intensity q_Psp [mmHg^2/s] decides how fast P_sp may move and is chosen per
 recording from the data: the value on ``q_grid`` with the largest marginal likelihood of the
 measurements (the sum of the filter's innovation log-likelihoods), the textbook way to tune a
-Kalman filter without ground truth. ``q_Psp`` fixes it instead.
+Kalman filter without ground truth, times a shrink factor calibrated across scenario classes
+(``UKFConfig.ml_shrink``). ``q_Psp`` fixes it instead.
 """
 
 from __future__ import annotations
@@ -46,8 +47,15 @@ class UKFConfig:
     """Settings of the UKF peer.
 
     Attributes:
-        q_Psp: random-walk intensity of P_sp [mmHg^2/s]; None chooses it per recording
-            (largest marginal likelihood over ``q_grid``, refined by a parabola in log q).
+        q_Psp: random-walk intensity of P_sp [mmHg^2/s]; None chooses it per recording:
+            ``ml_shrink`` x the value of largest marginal likelihood over ``q_grid`` (refined
+            by a parabola in log q).
+        ml_shrink: the factor on the maximum-likelihood q_Psp. The likelihood reads error
+            that is correlated in time (beat quantisation, model error in the fast bands)
+            as set-point motion, so it overestimates q_Psp: across the scenario classes
+            (seeds 100 and 200, 4 recordings each of slow, fast, beats, noisy, mixed) the
+            q of least P_sp SMAPE was about half the maximum-likelihood one, and 0.5 x
+            kept every class within 1.07 of its oracle (1.0 x: 1.26 on beats).
         q_grid: candidates [mmHg^2/s] for that choice (log-spaced).
         ml_step_s: the likelihood is computed from measurements ``ml_step_s`` apart
             (predict-only between): heart rate formed from beat times holds its noise over
@@ -62,6 +70,7 @@ class UKFConfig:
     q_Psp: float | None = None
     q_grid: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0)
     ml_step_s: float = 0.4
+    ml_shrink: float = 0.5
     q_H: float = 0.01
     q_P: float = 0.1
     noise_bpm: float | None = None
@@ -76,6 +85,8 @@ class UKFConfig:
     def __post_init__(self):
         if self.q_Psp is not None and not self.q_Psp > 0:
             raise ValueError("q_Psp must be > 0 (or None to choose it from the data)")
+        if not self.ml_shrink > 0:
+            raise ValueError("ml_shrink must be > 0")
         if not self.q_grid or min(self.q_grid) <= 0:
             raise ValueError("q_grid needs positive candidates")
 
@@ -185,7 +196,8 @@ def estimate(recording: Recording, params: Parameters | None = None,
     st = static_invert(np.array([np.median(z[head]) / 60.0]), p, cfg.margins)
     x0 = (float(np.median(z[head])), float(st["P"][0]), float(st["Psp"][0]))
     if cfg.q_Psp is None:
-        q, scores = choose_q_Psp(z, use, dt, sigma, x0, p, cfg)
+        q_ml, scores = choose_q_Psp(z, use, dt, sigma, x0, p, cfg)
+        q = cfg.ml_shrink * q_ml
     else:
         q, scores = cfg.q_Psp, {}
     xs, loglik = smooth(z, use, dt, sigma, q, x0, p, cfg)
@@ -201,5 +213,6 @@ def estimate(recording: Recording, params: Parameters | None = None,
         flags=np.where(f.despiked, int(FLAG_DESPIKED), 0),
         extra={"noise_bpm": sigma, "noise_estimated": cfg.noise_bpm is None,
                "q_Psp": q, "q_Psp_chosen_from_data": cfg.q_Psp is None,
+               "q_Psp_max_likelihood": q_ml if cfg.q_Psp is None else None,
                "log_likelihood_by_q": {f"{k:g}": v for k, v in scores.items()},
                "log_likelihood": loglik, "despiked_samples": int(f.despiked.sum())})

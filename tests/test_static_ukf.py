@@ -45,6 +45,7 @@ def test_ukf_tracks_a_slow_recording_and_records_its_choice():
     rec = next(scenario("slow", duration_s=200.0).recordings(1, seed=3))
     est = ukf(rec, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
     assert est.ok and est.extra["q_Psp"] > 0 and est.extra["q_Psp_chosen_from_data"]
+    assert est.extra["q_Psp"] == pytest.approx(0.5 * est.extra["q_Psp_max_likelihood"])
     assert est.metrics["Psp"]["nrmse"] < 0.5 * est.metrics["Psp"]["constant_nrmse"]
     again = ukf(rec, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
     assert again.extra["q_Psp"] == est.extra["q_Psp"]
