@@ -15,9 +15,9 @@ from baroreflex.conformal import ConformalBand, ConformalTable, attach_conformal
 __all__ = ["ConformalBand", "TABLE", "attach_band", "score_quantiles"]
 
 TABLE = ConformalTable(
-    coef={"Psp": (-1.015, 0.828, 0.472), "P": (-1.242, 0.856, 0.448)},
-    quantiles={"Psp": (1.259, 1.871, 2.448, 3.175, 3.823, 5.02),
-               "P": (1.229, 1.846, 2.422, 3.176, 3.828, 5.092)},
+    coef={"Psp": (-1.034, 0.785, 0.466), "P": (-1.285, 0.803, 0.429)},
+    quantiles={"Psp": (1.251, 1.857, 2.438, 3.201, 3.85, 5.232),
+               "P": (1.224, 1.836, 2.398, 3.153, 3.836, 5.147)},
     source="slow, fast, beats, noisy, mismatch; seeds 900, 901")
 
 

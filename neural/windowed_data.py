@@ -38,7 +38,7 @@ def input_preprocessing() -> PreprocessConfig:
 
 @dataclass(frozen=True)
 class DataConfig:
-    n_recordings: int = 480
+    n_recordings: int = 960
     duration_s: float = 300.0
     dt_sim_s: float = 0.02
     fast_fraction: float = 0.5

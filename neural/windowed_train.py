@@ -61,7 +61,7 @@ class AmortizedConfig:
     dilations: tuple[int, ...] = (1, 2, 4, 8, 16, 32)
     causal: bool = False
     context: bool = True  # condition on the recording-level context (``neural.context``)
-    steps: int = 1000
+    steps: int = 3000
     batch_size: int = 8
     crop: int = 384
     lr: float = 3e-3
