@@ -12,7 +12,8 @@ for the P_sp band, P for the P band). Errors grow with the noise and with how fa
 estimate moves; a scale by sigma_hat alone over-covers where beat quantisation inflates
 sigma_hat and under-covers where the set-point moves fast. For an estimator that smooths the
 heart rate over a window w [s] chosen per recording (the algebraic inverse), a fourth
-coefficient b3 lets the scale follow w: a short window lets noise into the estimate's slope,
+coefficient b3 lets the scale follow w (for the amortized network w is exp of the noise's
+colour instead, :func:`smoothing_window`): a short window lets noise into the estimate's slope,
 which the slope term would otherwise read as fast physiology. The half-width at level L is
 q(L) u, q the pooled quantile of the calibration scores.
 
@@ -75,9 +76,16 @@ def local_slope_rms(t, x, window_s: float = SLOPE_WINDOW_S) -> np.ndarray:
 
 
 def smoothing_window(est) -> float | None:
-    """The smoothing window [s] the estimate was made with, when it records one."""
-    w = (getattr(est, "extra", None) or {}).get("smoothing", {}).get("savgol_window_s")
-    return None if w is None else float(w)
+    """The fourth factor w of the scale, when the estimate records one: the smoothing window
+    [s] it was made with (the algebraic inverse), or exp(noise colour) for the amortized
+    network (``neural.context``: the lag-1 correlation of the noise residual, positive on
+    beat-held heart rate, whose sigma_hat overstates the network's error)."""
+    extra = getattr(est, "extra", None) or {}
+    w = extra.get("smoothing", {}).get("savgol_window_s")
+    if w is not None:
+        return float(w)
+    color = extra.get("context", {}).get("noise_color")
+    return None if color is None else float(np.exp(color))
 
 
 def band_scale(t, x, sigma_bpm: float, coef, window_s: float | None = None) -> np.ndarray:

@@ -25,7 +25,7 @@ from baroreflex.parameters import Parameters
 from baroreflex.recording import Recording
 from neural import losses as L
 from neural.amortized_checkpoint import load_amortized, save_amortized
-from neural.context import NAMES as CONTEXT_NAMES
+from neural.context import context_report, in_units
 from neural.prior import ParameterPrior
 from neural.train import pick_device
 from neural.windowed import TorchParams, WindowedNet, conditioning, features, to_physical
@@ -61,6 +61,7 @@ class AmortizedPIISNE:
         t, H_in, _, context = smoothed_input(recording)
         dev = next(self.net.parameters()).device
         f = torch.float32
+        context = context[:self.net.n_context]  # a network trained on fewer features
         theta = conditioning(self.net, self.prior, [p], self.clipped(context)[None], dev)
         with torch.no_grad():
             x = features(torch.as_tensor(H_in[None], dtype=torch.float64, device=dev),
@@ -96,8 +97,9 @@ class AmortizedPIISNE:
         for name, c, lo, hi in zip(rng["names"], context, rng["low"], rng["high"],
                                    strict=True):
             if not lo <= c <= hi:
-                out.append(f"{name} {np.exp(2 * c):.3g} bpm outside the training range "
-                           f"[{np.exp(2 * lo):.3g}, {np.exp(2 * hi):.3g}]")
+                v, a, b = (in_units(name, x) for x in (c, lo, hi))
+                unit = "" if name == "noise_color" else " bpm"
+                out.append(f"{name} {v:.3g}{unit} outside the training range [{a:.3g}, {b:.3g}]")
         return out
 
     def estimate(self, recording: Recording, params: Parameters | None = None,
@@ -118,8 +120,7 @@ class AmortizedPIISNE:
             Y=a["Y"], params=p, margins=margins or self.margins,
             config={"kind": KIND, **self.config}, seconds=seconds, message="; ".join(notes),
             extra={"kind": KIND, "frac_input_outside_training_band": outside,
-                   "context_bpm": {k: float(np.exp(2 * c)) for k, c in
-                                   zip(CONTEXT_NAMES, a["context"], strict=True)},
+                   "context": context_report(a["context"]),
                    "training": {k: v for k, v in self.info.items() if k != "history"}})
         if notes and est.status == Status.SUCCESS:
             est.status = Status.FLAGGED

@@ -1,6 +1,6 @@
 """Credible bands of the amortized PIISNE: split-conformal with a locally adaptive scale
-(:mod:`baroreflex.conformal`: scores |error| / u, u from the recording's noise level and the
-local slope of the estimate).
+(:mod:`baroreflex.conformal`: scores |error| / u, u from the recording's noise level, the
+local slope of the estimate and the noise's colour from the network's context).
 
 Calibration (``python -m comparisons.bench_conformal_bands --method piisne_amortized
 --calibrate``): 6 recordings of 600 s per scenario (slow, fast, beats, noisy, mismatch with
@@ -15,9 +15,9 @@ from baroreflex.conformal import ConformalBand, ConformalTable, attach_conformal
 __all__ = ["ConformalBand", "TABLE", "attach_band", "score_quantiles"]
 
 TABLE = ConformalTable(
-    coef={"Psp": (-1.034, 0.785, 0.466), "P": (-1.285, 0.803, 0.429)},
-    quantiles={"Psp": (1.251, 1.857, 2.438, 3.201, 3.85, 5.232),
-               "P": (1.224, 1.836, 2.398, 3.153, 3.836, 5.147)},
+    coef={"Psp": (-1.404, 0.664, 0.308, -1.019), "P": (-1.663, 0.714, 0.29, -0.863)},
+    quantiles={"Psp": (1.256, 1.853, 2.378, 3.072, 3.678, 4.992),
+               "P": (1.252, 1.829, 2.35, 3.018, 3.639, 4.832)},
     source="slow, fast, beats, noisy, mismatch; seeds 900, 901")
 
 

@@ -6,14 +6,21 @@ like respiratory sinus arrhythmia, and a slow recording's residual wiggle like a
 Mayer wave. Without knowing which kind of recording it is looking at, the network has to
 pass some of the noise on every recording (on slow ones its error was mostly above 0.02 Hz,
 twice the OCP's there). So, beside the parameters, the network is conditioned (FiLM) on
-three numbers computed once from the whole recording:
+four numbers computed once from the whole recording:
 
     c_noise = log(sigma_hat / 1 bpm) / 2     sigma_hat: ``baroreflex.noise`` of the
                                              resampled, unsmoothed heart rate
     c_mayer = log(rms_0.04-0.15 Hz / 1 bpm) / 2    band RMS of the network's smoothed
     c_resp  = log(rms_0.15-0.50 Hz / 1 bpm) / 2    input H_in (linear trend removed)
+    c_color = lag-1 autocorrelation of the residual that sigma_hat is measured on
 
-each clipped to [-3, 3]. The band RMS is by Parseval from the FFT of the whole series. The
+each clipped to [-3, 3]. c_color tells what kind of noise sigma_hat is: white noise leaves a
+residual with a negative lag-1 correlation (about -0.27 at 5 Hz: the local cubic's
+projection), heart rate held over each beat a positive one (about +0.2). The two call for
+different smoothing at the same sigma_hat; without c_color the network confused 1 bpm white
+noise with beat quantisation and over-smoothed fast recordings at 1 bpm.
+
+The band RMS is by Parseval from the FFT of the whole series. The
 ratio of band power to noise power is the signal-to-noise ratio that decides how much a
 filter should smooth; the network learns that rule across the training prior (0-3 bpm
 noise, slow and fast set-point classes, beat-quantised heart rate).
@@ -23,10 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from baroreflex.noise import estimate_noise_bpm
+from baroreflex.noise import WINDOW_S, estimate_noise_bpm
+from baroreflex.preprocess import odd_window
 
-N_CONTEXT = 3
-NAMES = ("noise", "mayer_band", "respiratory_band")
+N_CONTEXT = 4
+NAMES = ("noise", "mayer_band", "respiratory_band", "noise_color")
 BANDS_HZ = ((0.04, 0.15), (0.15, 0.50))
 FLOOR_BPM = 0.01
 CLIP = 3.0
@@ -44,10 +52,38 @@ def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     return float(np.sqrt(2.0 * np.sum(np.abs(X[inside]) ** 2)) / n)
 
 
+def residual_lag1(H_bpm: np.ndarray, dt: float) -> float:
+    """Lag-1 autocorrelation of H - SG(H) (the noise estimator's residual; 0 when there is
+    too little data or no residual)."""
+    from scipy.signal import savgol_filter
+
+    H = np.asarray(H_bpm, float)
+    window = odd_window(WINDOW_S, dt, 7)
+    if H.size < 3 * window:
+        return 0.0
+    r = (H - savgol_filter(H, window, 3))[window:-window]
+    r = r - r.mean()
+    denom = float(np.dot(r, r))
+    return float(np.dot(r[:-1], r[1:]) / denom) if denom > 0 else 0.0
+
+
 def context_features(H_measured_bpm: np.ndarray, H_in_bpm: np.ndarray, dt: float) -> np.ndarray:
-    """(c_noise, c_mayer, c_resp) of a recording: its unsmoothed and smoothed heart rate
-    [bpm] on the network's uniform grid of step ``dt`` [s]."""
+    """(c_noise, c_mayer, c_resp, c_color) of a recording: its unsmoothed and smoothed heart
+    rate [bpm] on the network's uniform grid of step ``dt`` [s]."""
     values = [estimate_noise_bpm(H_measured_bpm, dt)]
     values += [band_rms(H_in_bpm, dt, b) for b in BANDS_HZ]
     c = np.log(np.maximum(values, FLOOR_BPM)) / 2.0
+    c = np.append(c, residual_lag1(H_measured_bpm, dt))
     return np.clip(c, -CLIP, CLIP)
+
+
+def in_units(name: str, c: float) -> float:
+    """A context value back in its units: bpm for the noise level and band RMS, the
+    correlation itself for the noise colour."""
+    return float(c) if name == "noise_color" else float(np.exp(2.0 * c))
+
+
+def context_report(context) -> dict:
+    """{name: value in its units} for an estimate's JSON (``<name>_bpm`` for levels)."""
+    return {(n if n == "noise_color" else f"{n}_bpm"): in_units(n, c)
+            for n, c in zip(NAMES, context, strict=False)}

@@ -9,7 +9,7 @@ from baroreflex.parameters import Parameters
 from neural.amortized import AmortizedPIISNE
 from neural.amortized_checkpoint import load_amortized, shipped_weights
 from neural.checkpoint import CheckpointError, checkpoint_kind, load_checkpoint
-from neural.context import FLOOR_BPM, N_CONTEXT, band_rms, context_features
+from neural.context import FLOOR_BPM, N_CONTEXT, band_rms, context_features, residual_lag1
 from neural.prior import ParameterPrior
 from neural.quasi_static import quasi_static
 from neural.windowed import TorchParams, WindowedNet, features_with_tangent, to_physical
@@ -118,6 +118,16 @@ def test_context_sees_the_noise_level_and_the_band_power(sigma):
     assert np.exp(2 * c[0]) == pytest.approx(sigma, rel=0.15)
     assert np.exp(2 * c[1]) == pytest.approx(4.0 / np.sqrt(2), rel=1e-3)
     assert c[2] == pytest.approx(np.log(FLOOR_BPM) / 2)  # nothing in the band: the floor
+    assert -0.4 < c[3] < -0.15  # white noise: the local cubic's residual anticorrelates
+
+
+def test_noise_color_tells_beat_held_heart_rate_from_white_noise():
+    from baroreflex.synthetic import scenario
+
+    dt = 0.2
+    beats = next(scenario("beats", duration_s=300.0).recordings(1, seed=2))
+    white = next(scenario("slow", duration_s=300.0).recordings(1, seed=2))
+    assert residual_lag1(beats.H, dt) > 0.05 > -0.15 > residual_lag1(white.H, dt)
 
 
 def _tiny_config(**changes):
@@ -206,7 +216,7 @@ def test_a_recording_outside_the_training_context_is_flagged(tiny):
     est = tiny.estimate(noisy)
     assert "noise" in est.message and "outside the training range" in est.message
     assert est.status == Status.FLAGGED
-    assert est.extra["context_bpm"]["noise"] == pytest.approx(12.0, rel=0.15)
+    assert est.extra["context"]["noise_bpm"] == pytest.approx(12.0, rel=0.15)
     assert not tiny.context_outside_training(tiny.info["context_range"]["low"])
 
 

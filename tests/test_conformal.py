@@ -90,3 +90,12 @@ def test_calibration_with_the_smoothing_window_recovers_its_exponent():
         samples[name] = runs
     table = calibrate_table(samples, with_window=True)
     np.testing.assert_allclose(table.coef["P"], (b[0] - 0.635, *b[1:]), atol=0.03)
+
+
+def test_the_fourth_factor_is_the_window_or_the_noise_colour():
+    from baroreflex.conformal import smoothing_window
+
+    assert smoothing_window(SimpleNamespace(extra={"smoothing": {"savgol_window_s": 8.0}})) == 8.0
+    colour = SimpleNamespace(extra={"context": {"noise_color": 0.2}})
+    assert smoothing_window(colour) == pytest.approx(np.exp(0.2))
+    assert smoothing_window(SimpleNamespace(extra={})) is None
