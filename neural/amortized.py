@@ -8,8 +8,8 @@ outside the prior are refused (``ParameterPrior.check``), never extrapolated. Sa
 quasi-static s of the input heart rate falls outside the training band [0.05, 0.95] (the
 truth's band in every training draw) are counted in ``frac_input_outside_training_band``
 and make the status "success_with_flags"; so does a recording whose context (noise level,
-band powers: ``neural.context``) lies outside the range the training set covered (the network
-then sees the nearest trained value).
+band powers, noise colour: ``neural.context``) lies outside the range the training set
+covered (the network then sees the nearest trained value).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from baroreflex.parameters import Parameters
 from baroreflex.recording import Recording
 from neural import losses as L
 from neural.amortized_checkpoint import load_amortized, save_amortized
-from neural.context import context_report, in_units
+from neural.context import UNITS, context_report, in_units
 from neural.prior import ParameterPrior
 from neural.train import pick_device
 from neural.windowed import TorchParams, WindowedNet, conditioning, features, to_physical
@@ -98,7 +98,7 @@ class AmortizedPIISNE:
                                    strict=True):
             if not lo <= c <= hi:
                 v, a, b = (in_units(name, x) for x in (c, lo, hi))
-                unit = "" if name == "noise_color" else " bpm"
+                unit = f" {UNITS[name]}" if UNITS[name] else ""
                 out.append(f"{name} {v:.3g}{unit} outside the training range [{a:.3g}, {b:.3g}]")
         return out
 

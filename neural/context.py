@@ -35,6 +35,8 @@ from baroreflex.preprocess import odd_window
 
 N_CONTEXT = 4
 NAMES = ("noise", "mayer_band", "respiratory_band", "noise_color")
+#: the unit each value is reported in ("" for the dimensionless colour)
+UNITS = {"noise": "bpm", "mayer_band": "bpm", "respiratory_band": "bpm", "noise_color": ""}
 BANDS_HZ = ((0.04, 0.15), (0.15, 0.50))
 FLOOR_BPM = 0.01
 CLIP = 3.0
@@ -80,10 +82,10 @@ def context_features(H_measured_bpm: np.ndarray, H_in_bpm: np.ndarray, dt: float
 def in_units(name: str, c: float) -> float:
     """A context value back in its units: bpm for the noise level and band RMS, the
     correlation itself for the noise colour."""
-    return float(c) if name == "noise_color" else float(np.exp(2.0 * c))
+    return float(np.exp(2.0 * c)) if UNITS[name] else float(c)
 
 
 def context_report(context) -> dict:
     """{name: value in its units} for an estimate's JSON (``<name>_bpm`` for levels)."""
-    return {(n if n == "noise_color" else f"{n}_bpm"): in_units(n, c)
+    return {(f"{n}_{UNITS[n]}" if UNITS[n] else n): in_units(n, c)
             for n, c in zip(NAMES, context, strict=False)}

@@ -10,7 +10,7 @@ Inputs, per sample (channels, all dimensionless):
 
 and the ten model parameters, each mapped to [-1, 1] across the training prior
 (``neural.prior``), with (``n_context`` > 0) the recording-level context of
-``neural.context`` (noise level and band powers), which scale and shift every block's
+``neural.context`` (noise level, band powers, noise colour), which scale and shift every block's
 features (FiLM). The outputs are
 corrections to the backbone,
 
