@@ -1,0 +1,188 @@
+"""How much of P_sp a heart-rate recording can give back: the Wiener filter of the linearised model.
+
+Around the equilibrium of a set-point P_sp0 the model is linear, x = (H, P) and
+
+    dx/dt = A x + B (P_sp - P_sp0),   H [bpm] = 60 x_1,   G(f) = 60 e_1' (2 pi i f I - A)^-1 B
+
+is the transfer function from the set-point [mmHg] to heart rate [bpm]. With white
+measurement noise of level sigma [bpm] at rate fs, the linear estimator of least mean square
+error is the Wiener deconvolution
+
+    X_hat(f) = conj(G) S_x / (|G|^2 S_x + S_n) Y(f),     S_n = sigma^2 (per FFT bin),
+
+where S_x is the power spectrum of P_sp. Two choices of S_x make two references:
+
+    genie   the periodogram of the true P_sp of *this* recording averaged over
+            ``smoothing_hz``, with the true noise level: a method that knew the spectrum of the
+            answer to that resolution could at best do this well;
+    data    the spectrum estimated from the recording itself, (|Y|^2 - S_n) / |G|^2 averaged
+            over ``smoothing_hz``, with the estimated noise level (an empirical-Bayes
+            estimator: no truth).
+
+The genie is smoothed because the even extension used before the FFT (no jump at the wrap)
+is not a response of the model in its mirrored half, and a bin-by-bin spectrum makes the
+filter exact there and wrong elsewhere.
+
+The references are linear and time-invariant. A nonlinear method can do better where the
+linearisation is poor or where the prior is not Gaussian (a total-variation prior recovers
+steps that a linear filter smears), so the genie is a reference point, not a bound. The
+recording is extended evenly before the FFT (no jump at the wrap). Used by
+``python -m comparisons.wiener_reference`` to put the inverse methods' fast-scenario errors
+next to what the linearised problem's information allows.
+
+    python -m comparisons.wiener_reference [--scenarios fast,slow] [--seeds 530] [--n 4]
+        [--methods static,algebraic,ocp] [--smoothing 0.01,0.1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from baroreflex.metrics import scored_mask, smape
+from baroreflex.model import casadi_rates, equilibrium
+from baroreflex.noise import estimate_noise_bpm
+from baroreflex.parameters import Parameters
+from baroreflex.units import hz_to_bpm
+
+SPECTRA = ("genie", "data")
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """The model linearised at the equilibrium of ``Psp0`` [mmHg]: H in s^-1, P in mmHg."""
+
+    Psp0: float
+    H0_bpm: float
+    P0: float
+    A: np.ndarray  # (2, 2) [s^-1 and mixed units]
+    B: np.ndarray  # (2,)
+
+    def transfer(self, f_hz: np.ndarray) -> np.ndarray:
+        """G(f) [bpm / mmHg] from the set-point to heart rate at frequencies ``f_hz``."""
+        f = np.atleast_1d(np.asarray(f_hz, float))
+        M = 2j * np.pi * f[:, None, None] * np.eye(2) - self.A
+        return hz_to_bpm(np.linalg.solve(M, np.broadcast_to(self.B, (f.size, 2))[..., None])
+                         [:, 0, 0])
+
+
+def linearise(Psp0: float, params: Parameters | None = None) -> LinearModel:
+    """The Jacobians of the model's rates at the equilibrium of ``Psp0`` (exact, by CasADi)."""
+    import casadi as ca
+
+    p = params or Parameters()
+    H0, P0 = equilibrium(Psp0, p)
+    H, P, Psp = ca.SX.sym("H"), ca.SX.sym("P"), ca.SX.sym("Psp")
+    dH, dP = casadi_rates(p)(H, P, Psp)
+    f = ca.vertcat(dH, dP)
+    jac = ca.Function("linearised_rates", [H, P, Psp],
+                      [ca.jacobian(f, ca.vertcat(H, P)), ca.jacobian(f, Psp)])
+    A, B = (np.array(m, float) for m in jac(H0, P0, Psp0))
+    return LinearModel(float(Psp0), float(hz_to_bpm(H0)), float(P0), A, B.ravel())
+
+
+def operating_setpoint(H_bpm: np.ndarray, params: Parameters | None = None) -> float:
+    """The set-point [mmHg] whose equilibrium heart rate is the recording's mean [bpm]."""
+    p = params or Parameters()
+    target = float(np.mean(H_bpm))
+    return float(brentq(lambda q: hz_to_bpm(equilibrium(q, p)[0]) - target, 20.0, 300.0))
+
+
+def _band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
+    k = max(1, int(round(smoothing_hz / df)))
+    return np.convolve(x, np.ones(k) / k, mode="same") if k > 1 else x
+
+
+def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
+                    spectrum: str = "data", Psp_true: np.ndarray | None = None,
+                    smoothing_hz: float = 0.1, params: Parameters | None = None) -> np.ndarray:
+    """P_sp [mmHg] on ``t`` [s] by Wiener deconvolution of heart rate ``H_bpm`` [bpm].
+
+    ``spectrum`` is one of :data:`SPECTRA`; the genie needs ``Psp_true``. The operating
+    point is the equilibrium whose heart rate is the mean of ``H_bpm``, or, for the genie,
+    that of the true mean set-point.
+    """
+    if spectrum not in SPECTRA:
+        raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
+    if spectrum != "data" and Psp_true is None:
+        raise ValueError(f"spectrum {spectrum!r} needs the true set-point")
+    dt = float(t[1] - t[0])
+    Psp0 = float(np.mean(Psp_true)) if spectrum != "data" else operating_setpoint(H_bpm, params)
+    lin = linearise(Psp0, params)
+    N = H_bpm.size
+    y = np.r_[H_bpm, H_bpm[::-1]] - lin.H0_bpm
+    f = np.fft.rfftfreq(2 * N, dt)
+    G = lin.transfer(f)
+    Y = np.fft.rfft(y)
+    S_n = sigma_bpm**2 * 2 * N  # white noise of variance sigma^2, per bin of this FFT
+    if spectrum == "data":
+        S_x = np.maximum(_band_average(np.abs(Y) ** 2, f[1], smoothing_hz) - S_n, 0.0) \
+            / np.abs(G) ** 2
+    else:
+        x = np.r_[Psp_true, Psp_true[::-1]] - Psp0
+        S_x = _band_average(np.abs(np.fft.rfft(x)) ** 2, f[1], smoothing_hz)
+    gain = np.conj(G) * S_x / (np.abs(G) ** 2 * S_x + S_n)
+    return np.fft.irfft(gain * Y, 2 * N)[:N] + Psp0
+
+
+def _method_scores(rec, methods) -> dict:
+    from baroreflex import methods as registry
+
+    out = {}
+    for name in methods:
+        est = registry.get(name).estimate(rec)
+        out[name] = est.metrics["Psp"]["smape"] if est.ok else np.nan
+    return out
+
+
+def main(argv=None):
+    from baroreflex.synthetic import scenario
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--scenarios", default="fast,slow")
+    ap.add_argument("--seeds", default="530")
+    ap.add_argument("--n", type=int, default=4)
+    ap.add_argument("--methods", default="static,algebraic,ocp")
+    ap.add_argument("--smoothing", default="0.01,0.1", help="spectral resolution [Hz]")
+    args = ap.parse_args(argv)
+    widths = [float(w) for w in args.smoothing.split(",")]
+    methods = [m for m in args.methods.split(",") if m]
+    cols = [f"genie/{w:g}Hz" for w in widths] + [f"data/{w:g}Hz" for w in widths] + methods
+    start = time.perf_counter()
+    print("P_sp SMAPE of the Wiener references of the linearised model (genie: knows the "
+          "true P_sp's spectrum; data: estimates it) beside the methods' defaults; "
+          "mean ± std over recordings\n")
+    print(f"{'scenario':10} {'seeds':>9} " + " ".join(f"{c:>16}" for c in cols))
+    for name in args.scenarios.split(","):
+        scores = {c: [] for c in cols}
+        for seed in (int(s) for s in args.seeds.split(",")):
+            for rec in scenario(name).recordings(args.n, seed):
+                sigma = float(rec.metadata.get("noise_realised_bpm") or rec.metadata["noise_bpm"])
+                sigma_hat = estimate_noise_bpm(rec.H, float(rec.t[1] - rec.t[0]))
+                m = scored_mask(rec.t)
+
+                def score(est, rec=rec, m=m):
+                    return smape(rec.Psp[m], est[m])
+
+                for w in widths:
+                    scores[f"genie/{w:g}Hz"].append(score(wiener_setpoint(
+                        rec.t, rec.H, sigma, spectrum="genie", Psp_true=rec.Psp,
+                        smoothing_hz=w)))
+                    scores[f"data/{w:g}Hz"].append(score(wiener_setpoint(
+                        rec.t, rec.H, sigma_hat, spectrum="data", smoothing_hz=w)))
+                for k, v in _method_scores(rec, methods).items():
+                    scores[k].append(v)
+        print(f"{name:10} {args.seeds:>9} " + " ".join(
+            f"{np.nanmean(scores[c]):.4f} ± {np.nanstd(scores[c]):.4f}" for c in cols),
+            flush=True)
+    print(f"\nsigma: the genie knows each recording's realised noise level; the data "
+          f"reference estimates it (baroreflex.noise); "
+          f"{time.perf_counter() - start:.0f} s")
+
+
+if __name__ == "__main__":
+    main()

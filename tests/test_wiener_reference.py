@@ -1,0 +1,77 @@
+"""The Wiener reference: linearisation identities and small-signal recovery."""
+
+import numpy as np
+import pytest
+
+from baroreflex.model import equilibrium, rates
+from baroreflex.parameters import Parameters
+from baroreflex.simulate import simulate
+from baroreflex.units import hz_to_bpm
+from comparisons.wiener_reference import linearise, operating_setpoint, wiener_setpoint
+
+P = Parameters()
+
+
+def test_jacobians_match_finite_differences():
+    lin = linearise(100.0, P)
+    x0, e = np.array([lin.H0_bpm / 60.0, lin.P0]), 1e-6
+
+    def f(x, u):
+        return np.array(rates(x[0], x[1], u, P))
+
+    A = np.column_stack([(f(x0 + e * d, 100.0) - f(x0 - e * d, 100.0)) / (2 * e)
+                         for d in np.eye(2)])
+    B = (f(x0, 100.0 + e) - f(x0, 100.0 - e)) / (2 * e)
+    np.testing.assert_allclose(lin.A, A, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(lin.B, B, rtol=1e-6, atol=1e-9)
+
+
+def test_zero_frequency_gain_is_the_equilibrium_slope():
+    """G(0) = -60 e1' A^-1 B is the slope of the equilibrium heart rate in the set-point."""
+    h = 1e-4
+    slope = (hz_to_bpm(equilibrium(100.0 + h, P)[0])
+             - hz_to_bpm(equilibrium(100.0 - h, P)[0])) / (2 * h)
+    G0 = linearise(100.0, P).transfer(0.0)[0]
+    assert abs(G0.imag) < 1e-12
+    assert G0.real == pytest.approx(slope, rel=1e-6)
+
+
+def test_operating_setpoint_inverts_the_equilibrium():
+    H = hz_to_bpm(equilibrium(93.0, P)[0])
+    assert operating_setpoint(np.full(10, H), P) == pytest.approx(93.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("spectrum", ["genie", "data"])
+def test_small_signal_set_point_is_recovered_from_clean_heart_rate(spectrum):
+    """A 0.5 mmHg oscillation at 0.1 Hz, simulated through the nonlinear model, comes back
+    from noise-free heart rate to a few percent of its amplitude (the linearisation's error)."""
+    t_fine = np.arange(0.0, 400.0 + 1e-9, 0.01)
+    Psp = 100.0 + 0.5 * np.sin(2 * np.pi * 0.1 * t_fine)
+    traj = simulate(t_fine, Psp, P, keep_every=20)
+    H = hz_to_bpm(traj.H)
+    est = wiener_setpoint(traj.t, H, 1e-3, spectrum=spectrum, Psp_true=traj.Psp,
+                          smoothing_hz=0.02, params=P)
+    inner = slice(250, -250)
+    err = np.max(np.abs(est[inner] - traj.Psp[inner]))
+    assert err < 0.03, err
+
+
+def test_noise_is_filtered_not_amplified():
+    """With 1 bpm noise the data reference's error stays below the naive inverse's
+    (1 / G(0) times the noise)."""
+    rng = np.random.default_rng(0)
+    t_fine = np.arange(0.0, 600.0 + 1e-9, 0.01)
+    Psp = 100.0 + 3.0 * np.sin(2 * np.pi * 0.01 * t_fine)
+    traj = simulate(t_fine, Psp, P, keep_every=20)
+    H = hz_to_bpm(traj.H) + rng.normal(0.0, 1.0, traj.t.size)
+    est = wiener_setpoint(traj.t, H, 1.0, spectrum="data", smoothing_hz=0.05, params=P)
+    rmse = np.sqrt(np.mean((est - traj.Psp)[300:-300] ** 2))
+    naive = 1.0 / abs(linearise(100.0, P).transfer(0.0)[0])
+    assert rmse < 0.3 * naive
+
+
+def test_genie_spectrum_needs_the_truth():
+    with pytest.raises(ValueError, match="needs the true"):
+        wiener_setpoint(np.arange(10.0), np.full(10, 100.0), 1.0, spectrum="genie")
+    with pytest.raises(ValueError, match="spectrum must be"):
+        wiener_setpoint(np.arange(10.0), np.full(10, 100.0), 1.0, spectrum="x")
