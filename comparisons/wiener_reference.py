@@ -25,12 +25,16 @@ filter exact there and wrong elsewhere.
 
 The references are linear and time-invariant. A nonlinear method can do better where the
 linearisation is poor or where the prior is not Gaussian (a total-variation prior recovers
-steps that a linear filter smears), so the genie is a reference point, not a bound. The
+steps that a linear filter smears), so the genie is a reference point, not a bound. It is
+informative for the ``fast`` class (white noise; most of the estimators' error there is in
+the Mayer and respiratory bands, where the set-point moves a few mmHg and the linearisation
+holds); on ``slow`` (bumps of tens of mmHg, far from one operating point) and
+on ``beats`` (noise held over each beat, not white) the nonlinear methods beat it. The
 recording is extended evenly before the FFT (no jump at the wrap). Used by
 ``python -m comparisons.wiener_reference`` to put the inverse methods' fast-scenario errors
 next to what the linearised problem's information allows.
 
-    python -m comparisons.wiener_reference [--scenarios fast,slow] [--seeds 530] [--n 4]
+    python -m comparisons.wiener_reference [--scenarios fast] [--seeds 530] [--n 4]
         [--methods static,algebraic,ocp] [--smoothing 0.01,0.1]
 """
 
@@ -143,7 +147,7 @@ def main(argv=None):
     from baroreflex.synthetic import scenario
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--scenarios", default="fast,slow")
+    ap.add_argument("--scenarios", default="fast")
     ap.add_argument("--seeds", default="530")
     ap.add_argument("--n", type=int, default=4)
     ap.add_argument("--methods", default="static,algebraic,ocp")
