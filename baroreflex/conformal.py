@@ -11,11 +11,11 @@ g [mmHg/s] the local RMS, over ``SLOPE_WINDOW_S``, of the slope of the estimate 
 for the P_sp band, P for the P band). Errors grow with the noise and with how fast the
 estimate moves; a scale by sigma_hat alone over-covers where beat quantisation inflates
 sigma_hat and under-covers where the set-point moves fast. For an estimator that smooths the
-heart rate over a window w [s] chosen per recording (the algebraic inverse), a fourth
-coefficient b3 lets the scale follow w (for the amortized network w is exp of the noise's
-colour instead, :func:`smoothing_window`): a short window lets noise into the estimate's slope,
-which the slope term would otherwise read as fast physiology. The half-width at level L is
-q(L) u, q the pooled quantile of the calibration scores.
+heart rate over a window chosen per recording (the algebraic inverse), a fourth coefficient
+b3 lets the scale follow that choice through w = the window [s] (for the amortized network
+w = exp of the noise's colour, :func:`recording_factor`): a short window lets noise into the
+estimate's slope, which the slope term would otherwise read as fast physiology. The
+half-width at level L is q(L) u, q the pooled quantile of the calibration scores.
 
 :func:`calibrate_table` fits (b0, b1, b2) by least squares of log |error| on
 (1, log sigma_hat, log(g + G0)) and then the score quantiles, every scenario weighted
@@ -75,7 +75,7 @@ def local_slope_rms(t, x, window_s: float = SLOPE_WINDOW_S) -> np.ndarray:
     return np.sqrt(np.maximum(uniform_filter1d(slope**2, width, mode="nearest"), 0.0))
 
 
-def smoothing_window(est) -> float | None:
+def recording_factor(est) -> float | None:
     """The fourth factor w of the scale, when the estimate records one: the smoothing window
     [s] it was made with (the algebraic inverse), or exp(noise colour) for the amortized
     network (``neural.context``: the lag-1 correlation of the noise residual, positive on
@@ -88,20 +88,21 @@ def smoothing_window(est) -> float | None:
     return None if color is None else float(np.exp(color))
 
 
-def band_scale(t, x, sigma_bpm: float, coef, window_s: float | None = None) -> np.ndarray:
+def band_scale(t, x, sigma_bpm: float, coef, factor: float | None = None) -> np.ndarray:
     """The score scale u [mmHg] of estimate ``x`` at each sample, coefficients (b0, b1, b2)
-    or (b0, b1, b2, b3) with the smoothing window ``window_s`` [s]."""
-    return _scale_of_slope(local_slope_rms(t, x), sigma_bpm, coef, window_s)
+    or (b0, b1, b2, b3) with the fourth factor w = ``factor`` (:func:`recording_factor`)."""
+    return _scale_of_slope(local_slope_rms(t, x), sigma_bpm, coef, factor)
 
 
-def _scale_of_slope(g, sigma_bpm: float, coef, window_s: float | None) -> np.ndarray:
+def _scale_of_slope(g, sigma_bpm: float, coef, factor: float | None) -> np.ndarray:
     """u from the local RMS slope ``g`` [mmHg/s] (see :func:`band_scale`)."""
     b0, b1, b2 = coef[:3]
     u = np.exp(b0) * max(sigma_bpm, 1e-3) ** b1 * (g + SLOPE_FLOOR) ** b2
     if len(coef) > 3:
-        if window_s is None:
-            raise ValueError("this band's scale needs the estimate's smoothing window")
-        u = u * window_s ** coef[3]
+        if factor is None:
+            raise ValueError("this band's scale needs the estimate's recording factor "
+                             "(smoothing window or noise colour)")
+        u = u * factor ** coef[3]
     return u
 
 
@@ -120,12 +121,12 @@ def attach_conformal_band(est, recording, band: ConformalBand, table: ConformalT
     if band.level == 0 or not est.ok:
         return
     sigma = recording_noise(recording)
-    window = smoothing_window(est)
+    factor = recording_factor(est)
     bands = {}
     for name in VARIABLES:
         x = getattr(est, name)
         half = table.quantile(name, band.level) * band_scale(est.t, x, sigma, table.coef[name],
-                                                             window)
+                                                             factor)
         bands[f"{name}_lo"], bands[f"{name}_hi"] = x - half, x + half
     est.bands = bands
     est.extra["band"] = band_summary(
@@ -135,25 +136,25 @@ def attach_conformal_band(est, recording, band: ConformalBand, table: ConformalT
 
 
 def calibrate_table(samples: dict, source: str = "", seed: int = 0,
-                    with_window: bool = False) -> ConformalTable:
+                    with_factor: bool = False) -> ConformalTable:
     """Fit a :class:`ConformalTable` from ``samples``: scenario -> list of
     (est, mask, sigma_bpm, errors), ``errors[name]`` the |error| of ``est.<name>`` at every
-    sample and ``mask`` the scored samples. Every scenario weighs the same. ``with_window``
-    adds the estimates' smoothing window as a fourth factor."""
+    sample and ``mask`` the scored samples. Every scenario weighs the same. ``with_factor``
+    adds the estimates' :func:`recording_factor` as a fourth factor."""
     rng = np.random.default_rng(seed)
     coef, quantiles = {}, {}
     for name in VARIABLES:
-        # scored samples of every run: (scenario, slope g, sigma, window, |error|)
+        # scored samples of every run: (scenario, slope g, sigma, factor w, |error|)
         scored = [(scenario, local_slope_rms(est.t, getattr(est, name))[m], sigma,
-                   smoothing_window(est), errors[name][m])
+                   recording_factor(est), errors[name][m])
                   for scenario, runs in samples.items() for est, m, sigma, errors in runs]
         X, y, w = [], [], []
         for scenario in samples:
             n_total = sum(g.size for sc, g, *_ in scored if sc == scenario)
-            for _, g, sigma, window, err in (r for r in scored if r[0] == scenario):
+            for _, g, sigma, factor, err in (r for r in scored if r[0] == scenario):
                 cols = [np.ones(g.size), np.full(g.size, np.log(sigma)), np.log(g + SLOPE_FLOOR)]
-                if with_window:
-                    cols.append(np.full(g.size, np.log(window)))
+                if with_factor:
+                    cols.append(np.full(g.size, np.log(factor)))
                 X.append(np.column_stack(cols))
                 y.append(np.log(err + 1e-3))
                 w.append(np.full(g.size, 1.0 / n_total))
@@ -161,8 +162,8 @@ def calibrate_table(samples: dict, source: str = "", seed: int = 0,
         b = np.linalg.lstsq(np.vstack(X) * sw[:, None], np.concatenate(y) * sw, rcond=None)[0]
         coef[name] = tuple(round(float(c), 3) for c in b)
         pooled = np.concatenate([
-            rng.choice(np.concatenate([err / _scale_of_slope(g, sigma, coef[name], window)
-                                       for sc, g, sigma, window, err in scored
+            rng.choice(np.concatenate([err / _scale_of_slope(g, sigma, coef[name], factor)
+                                       for sc, g, sigma, factor, err in scored
                                        if sc == scenario]), 20000)
             for scenario in samples])
         quantiles[name] = tuple(round(float(np.quantile(pooled, lv)), 3) for lv in LEVELS)

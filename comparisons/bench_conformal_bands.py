@@ -88,7 +88,7 @@ def main(argv=None) -> int:
              CALIBRATION_SEEDS if args.calibrate else HELD_OUT_SEEDS)
     samples = run(args.method, seeds, args.n, 0.9)
     if args.calibrate:
-        table = calibrate_table(samples, with_window=args.method in ("algebraic",
+        table = calibrate_table(samples, with_factor=args.method in ("algebraic",
                                                                     "piisne_amortized"))
         for name in ("Psp", "P"):
             print(f"{name}: coef {table.coef[name]}, quantiles {table.quantiles[name]}")

@@ -72,7 +72,7 @@ def test_algebraic_band_orders_and_covers(fast_recordings):
     assert off.bands == {} and "band" not in off.extra
 
 
-def test_calibration_with_the_smoothing_window_recovers_its_exponent():
+def test_calibration_with_the_recording_factor_recovers_its_exponent():
     rng = np.random.default_rng(5)
     b = (-1.2, 0.9, 0.4, 0.3)
     t = np.arange(0.0, 600.0, 0.2)
@@ -88,14 +88,14 @@ def test_calibration_with_the_smoothing_window_recovers_its_exponent():
             errors = {k: np.abs(u * rng.normal(size=t.size)) for k in ("P", "Psp")}
             runs.append((est, np.ones(t.size, bool), sigma, errors))
         samples[name] = runs
-    table = calibrate_table(samples, with_window=True)
+    table = calibrate_table(samples, with_factor=True)
     np.testing.assert_allclose(table.coef["P"], (b[0] - 0.635, *b[1:]), atol=0.03)
 
 
 def test_the_fourth_factor_is_the_window_or_the_noise_colour():
-    from baroreflex.conformal import smoothing_window
+    from baroreflex.conformal import recording_factor
 
-    assert smoothing_window(SimpleNamespace(extra={"smoothing": {"savgol_window_s": 8.0}})) == 8.0
+    assert recording_factor(SimpleNamespace(extra={"smoothing": {"savgol_window_s": 8.0}})) == 8.0
     colour = SimpleNamespace(extra={"context": {"noise_color": 0.2}})
-    assert smoothing_window(colour) == pytest.approx(np.exp(0.2))
-    assert smoothing_window(SimpleNamespace(extra={})) is None
+    assert recording_factor(colour) == pytest.approx(np.exp(0.2))
+    assert recording_factor(SimpleNamespace(extra={})) is None
