@@ -46,3 +46,26 @@ def read_events_csv(path: str | os.PathLike) -> list[tuple[float, str]]:
             raise RecordingError(path, f"event time {r[0][:30]!r} is not a number",
                                  i + 2) from None
     return out
+
+
+def events_beside(recording_path: str | os.PathLike) -> list[tuple[float, str]]:
+    """The events of the ``<name>.events.csv`` beside ``recording_path``; [] where there is
+    none or it cannot be read (events annotate a figure: they never stop an estimate)."""
+    path = events_path(recording_path)
+    if not path.is_file():
+        return []
+    try:
+        return read_events_csv(path)
+    except (OSError, RecordingError):
+        return []
+
+
+def events_of(recording) -> list[tuple[float, str]]:
+    """The protocol events of ``recording``: ``metadata["events"]`` when set (a notebook can
+    put [(t, label), ...] there), else those beside its source file (``metadata["source"]``,
+    which :func:`baroreflex.recording.read_recording_csv` records)."""
+    meta = getattr(recording, "metadata", None) or {}
+    if meta.get("events") is not None:
+        return [(float(t), str(label)) for t, label in meta["events"]]
+    source = meta.get("source")
+    return events_beside(source) if source else []

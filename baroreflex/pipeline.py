@@ -180,8 +180,7 @@ def _sidecars(path):
     as (t [s], label) pairs; ({}, []) where absent or unreadable."""
     import json
 
-    from baroreflex.events import events_path, read_events_csv
-    from baroreflex.recording import RecordingError
+    from baroreflex.events import events_beside
 
     time_block = {}
     info = path.with_name(f"{path.stem}.ingest.json")
@@ -190,10 +189,4 @@ def _sidecars(path):
             time_block = json.loads(info.read_text(encoding="utf-8")).get("time", {}) or {}
         except (OSError, ValueError, AttributeError):
             time_block = {}
-    events = []
-    if events_path(path).is_file():
-        try:
-            events = list(read_events_csv(events_path(path)))
-        except (OSError, ValueError, RecordingError):
-            events = []
-    return time_block, events
+    return time_block, events_beside(path)

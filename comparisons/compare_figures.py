@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from baroreflex.estimate import read_estimate
+from baroreflex.events import events_of
 from baroreflex.plotting import legend_outside, method_color, new_figure, save_figure
 from comparisons.figures import plot_reconstruction
 
@@ -17,7 +18,7 @@ def all_figures(out, recordings, methods, rows, max_panels: int = 4):
             except OSError:
                 continue
         path = plot_reconstruction(rec, ests, out / f"trajectories_{rec.name}.png",
-                                   f"{rec.name}: every method")
+                                   f"{rec.name}: every method", events=events_of(rec))
         figures.append(path)
     ok = [r for r in rows if not r["failed"]]
     for metric in ("nrmse", "smape"):

@@ -6,6 +6,8 @@ from baroreflex.plotting import plot_estimates, save_figure
 
 
 def plot_reconstruction(recording, estimates, path, title: str | None = None,
-                        fmt: str | None = None):
-    """Write the figure of :func:`baroreflex.plotting.plot_estimates`; returns its path."""
-    return save_figure(plot_estimates(estimates, recording, title=title), path, fmt)
+                        fmt: str | None = None, events=None):
+    """Write the figure of :func:`baroreflex.plotting.plot_estimates`, with protocol
+    ``events`` [(t [s], label)] marked; returns its path."""
+    return save_figure(plot_estimates(estimates, recording, title=title, events=events),
+                       path, fmt)

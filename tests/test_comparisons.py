@@ -69,3 +69,39 @@ def test_ablation_variant_trains_without_the_li_loss(recs, params):
                                          "params_by_recording": {}})
     assert est.config["use_li_loss"] is False and est.method == "piisne"
     assert est.extra["train_seconds"] > 0
+
+
+def test_events_come_from_metadata_or_the_file_beside_the_recording(tmp_path):
+    from types import SimpleNamespace
+
+    from baroreflex.events import events_of
+
+    src = tmp_path / "r.csv"
+    src.write_text("t,H\n0,70\n")
+    assert events_of(SimpleNamespace(metadata={"source": str(src)})) == []
+    (tmp_path / "r.events.csv").write_text("t,label\n30,tilt start\n")
+    assert events_of(SimpleNamespace(metadata={"source": str(src)})) == [(30.0, "tilt start")]
+    given = SimpleNamespace(metadata={"source": str(src), "events": [(5, "cold pressor")]})
+    assert events_of(given) == [(5.0, "cold pressor")]
+    (tmp_path / "r.events.csv").write_text("no header\n")
+    assert events_of(SimpleNamespace(metadata={"source": str(src)})) == []  # figure only
+    assert events_of(SimpleNamespace(metadata={})) == []
+
+
+def test_compare_trajectory_figure_marks_the_events(recs, tmp_path, monkeypatch):
+    from dataclasses import replace
+
+    from comparisons import compare_figures
+
+    seen = []
+    original = compare_figures.plot_reconstruction
+
+    def spy(recording, ests, path, title=None, fmt=None, events=None):
+        seen.append(events)
+        return original(recording, ests, path, title, fmt, events)
+
+    monkeypatch.setattr(compare_figures, "plot_reconstruction", spy)
+    rec = replace(recs[0], metadata={**recs[0].metadata, "events": [(60.0, "Valsalva")]})
+    compare([rec], tmp_path, methods=("algebraic",), jobs=1, progress=False)
+    assert seen == [[(60.0, "Valsalva")]]
+    assert (tmp_path / f"trajectories_{rec.name}.png").exists()
