@@ -15,9 +15,12 @@ where S_x is the power spectrum of P_sp. Two choices of S_x make two references:
     genie   the periodogram of the true P_sp of *this* recording averaged over
             ``smoothing_hz``, with the true noise level: a method that knew the spectrum of the
             answer to that resolution could at best do this well;
-    data    the spectrum estimated from the recording itself, (|Y|^2 - S_n) / |G|^2 averaged
-            over ``smoothing_hz``, with the estimated noise level (an empirical-Bayes
-            estimator: no truth).
+    data    the spectrum estimated from the recording itself, (<|Y|^2> - a S_n) / |G|^2
+            (floored at 0; <.> the average over ``smoothing_hz``), with the estimated noise
+            level (an empirical-Bayes estimator: no truth). The over-subtraction a
+            (``oversubtract``, 1.5) zeroes the bins where the averaged power is noise alone;
+            at a = 1 their scatter passes noise above 0.5 Hz (measured on fast, seeds
+            530-550: SMAPE 0.0064 at a = 1, 0.0054 at a = 1.5 and 2, 0.1 Hz resolution).
 
 The genie is smoothed because the even extension used before the FFT (no jump at the wrap)
 is not a response of the model in its mirrored half, and a bin-by-bin spectrum makes the
@@ -35,7 +38,7 @@ recording is extended evenly before the FFT (no jump at the wrap). Used by
 next to what the linearised problem's information allows.
 
     python -m comparisons.wiener_reference [--scenarios fast] [--seeds 530] [--n 4]
-        [--methods static,algebraic,ocp] [--smoothing 0.01,0.1]
+        [--methods static,algebraic,ocp] [--smoothing 0.05,0.1] [--oversubtract 1.5]
 """
 
 from __future__ import annotations
@@ -103,7 +106,8 @@ def _band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
 
 def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
                     spectrum: str = "data", Psp_true: np.ndarray | None = None,
-                    smoothing_hz: float = 0.1, params: Parameters | None = None) -> np.ndarray:
+                    smoothing_hz: float = 0.1, oversubtract: float = 1.5,
+                    params: Parameters | None = None) -> np.ndarray:
     """P_sp [mmHg] on ``t`` [s] by Wiener deconvolution of heart rate ``H_bpm`` [bpm].
 
     ``spectrum`` is one of :data:`SPECTRA`; the genie needs ``Psp_true``. The operating
@@ -124,8 +128,8 @@ def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
     Y = np.fft.rfft(y)
     S_n = sigma_bpm**2 * 2 * N  # white noise of variance sigma^2, per bin of this FFT
     if spectrum == "data":
-        S_x = np.maximum(_band_average(np.abs(Y) ** 2, f[1], smoothing_hz) - S_n, 0.0) \
-            / np.abs(G) ** 2
+        S_x = np.maximum(_band_average(np.abs(Y) ** 2, f[1], smoothing_hz)
+                         - oversubtract * S_n, 0.0) / np.abs(G) ** 2
     else:
         x = np.r_[Psp_true, Psp_true[::-1]] - Psp0
         S_x = _band_average(np.abs(np.fft.rfft(x)) ** 2, f[1], smoothing_hz)
@@ -133,14 +137,33 @@ def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
     return np.fft.irfft(gain * Y, 2 * N)[:N] + Psp0
 
 
-def _method_scores(rec, methods) -> dict:
+#: bands [Hz] of the error breakdown: below the Mayer band, Mayer, respiratory, above
+BANDS_HZ = {"<0.04 Hz": (0.0, 0.04), "Mayer": (0.04, 0.15), "resp": (0.15, 0.5),
+            ">0.5 Hz": (0.5, np.inf)}
+
+
+def _method_setpoints(rec, methods) -> dict:
+    """P_sp [mmHg] on the recording's grid of each method's default (NaN where it failed)."""
     from baroreflex import methods as registry
 
     out = {}
     for name in methods:
         est = registry.get(name).estimate(rec)
-        out[name] = est.metrics["Psp"]["smape"] if est.ok else np.nan
+        out[name] = np.interp(rec.t, est.t, est.Psp) if est.ok else np.full(rec.t.size, np.nan)
     return out
+
+
+def _error_summary(rec, Psp_hat: np.ndarray) -> dict:
+    """P_sp SMAPE and the error's RMS [mmHg] in each of :data:`BANDS_HZ`, scored samples."""
+    from neural.context import band_rms
+
+    m = scored_mask(rec.t)
+    if not np.all(np.isfinite(Psp_hat[m])):
+        return {"smape": np.nan, **{b: np.nan for b in BANDS_HZ}}
+    err = Psp_hat[m] - rec.Psp[m]
+    dt = float(rec.t[1] - rec.t[0])
+    return {"smape": smape(rec.Psp[m], Psp_hat[m]),
+            **{b: band_rms(err, dt, band) for b, band in BANDS_HZ.items()}}
 
 
 def main(argv=None):
@@ -151,41 +174,45 @@ def main(argv=None):
     ap.add_argument("--seeds", default="530")
     ap.add_argument("--n", type=int, default=4)
     ap.add_argument("--methods", default="static,algebraic,ocp")
-    ap.add_argument("--smoothing", default="0.01,0.1", help="spectral resolution [Hz]")
+    ap.add_argument("--smoothing", default="0.05,0.1", help="spectral resolution [Hz]")
+    ap.add_argument("--oversubtract", type=float, default=1.5,
+                    help="noise power subtracted from the data spectrum, in units of S_n")
     args = ap.parse_args(argv)
     widths = [float(w) for w in args.smoothing.split(",")]
     methods = [m for m in args.methods.split(",") if m]
     cols = [f"genie/{w:g}Hz" for w in widths] + [f"data/{w:g}Hz" for w in widths] + methods
     start = time.perf_counter()
-    print("P_sp SMAPE of the Wiener references of the linearised model (genie: knows the "
-          "true P_sp's spectrum; data: estimates it) beside the methods' defaults; "
-          "mean ± std over recordings\n")
-    print(f"{'scenario':10} {'seeds':>9} " + " ".join(f"{c:>16}" for c in cols))
+    print("P_sp of the Wiener references of the linearised model (genie: knows the true "
+          "P_sp's spectrum; data: estimates it) beside the methods' defaults; mean ± std "
+          "over recordings")
     for name in args.scenarios.split(","):
-        scores = {c: [] for c in cols}
+        rows = {c: [] for c in cols}
         for seed in (int(s) for s in args.seeds.split(",")):
             for rec in scenario(name).recordings(args.n, seed):
                 sigma = float(rec.metadata.get("noise_realised_bpm") or rec.metadata["noise_bpm"])
                 sigma_hat = estimate_noise_bpm(rec.H, float(rec.t[1] - rec.t[0]))
-                m = scored_mask(rec.t)
-
-                def score(est, rec=rec, m=m):
-                    return smape(rec.Psp[m], est[m])
-
+                found = {}
                 for w in widths:
-                    scores[f"genie/{w:g}Hz"].append(score(wiener_setpoint(
-                        rec.t, rec.H, sigma, spectrum="genie", Psp_true=rec.Psp,
-                        smoothing_hz=w)))
-                    scores[f"data/{w:g}Hz"].append(score(wiener_setpoint(
-                        rec.t, rec.H, sigma_hat, spectrum="data", smoothing_hz=w)))
-                for k, v in _method_scores(rec, methods).items():
-                    scores[k].append(v)
-        print(f"{name:10} {args.seeds:>9} " + " ".join(
-            f"{np.nanmean(scores[c]):.4f} ± {np.nanstd(scores[c]):.4f}" for c in cols),
-            flush=True)
+                    found[f"genie/{w:g}Hz"] = wiener_setpoint(
+                        rec.t, rec.H, sigma, spectrum="genie", Psp_true=rec.Psp, smoothing_hz=w)
+                    found[f"data/{w:g}Hz"] = wiener_setpoint(
+                        rec.t, rec.H, sigma_hat, spectrum="data", smoothing_hz=w,
+                        oversubtract=args.oversubtract)
+                found |= _method_setpoints(rec, methods)
+                for c in cols:
+                    rows[c].append(_error_summary(rec, found[c]))
+        print(f"\n{name}, seeds {args.seeds}, {args.n} recordings each")
+        print(f"{'':14} {'SMAPE P_sp':>17} " + " ".join(f"{'RMS ' + b:>14}" for b in BANDS_HZ)
+              + "   (error RMS per band [mmHg])")
+        for c in cols:
+            cells = [f"{np.nanmean([r[k] for r in rows[c]]):.4f} ± "
+                     f"{np.nanstd([r[k] for r in rows[c]]):.4f}" for k in ("smape",)]
+            cells += [f"{np.nanmean([r[b] for r in rows[c]]):.3f} ± "
+                      f"{np.nanstd([r[b] for r in rows[c]]):.3f}" for b in BANDS_HZ]
+            print(f"{c:14} {cells[0]:>17} " + " ".join(f"{x:>14}" for x in cells[1:]),
+                  flush=True)
     print(f"\nsigma: the genie knows each recording's realised noise level; the data "
-          f"reference estimates it (baroreflex.noise); "
-          f"{time.perf_counter() - start:.0f} s")
+          f"reference estimates it (baroreflex.noise); {time.perf_counter() - start:.0f} s")
 
 
 if __name__ == "__main__":
