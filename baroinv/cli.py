@@ -717,7 +717,7 @@ def build_parser() -> argparse.ArgumentParser:
                        "metrics.csv, metrics.json, report.md and figures.")
     _inputs(p)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--methods", default="algebraic,ocp,piisne,smo,static,ukf",
+    p.add_argument("--methods", default="algebraic,ocp,piisne,smo,static,ukf,wiener",
                    help="comma-separated; add piisne_no_li for the L_ID ablation section")
     p.add_argument("--no-oracle", action="store_true",
                    help="skip the per-scenario oracle grids (scenario folders)")

@@ -129,6 +129,9 @@ for _m in (
            "quasi-static inverse (dH/dt = dP/dt = 0): the floor a dynamic estimator must beat"),
     Method("ukf", "comparisons.ukf:estimate", "comparisons.ukf:UKFConfig", "ukf",
            "unscented Kalman filter + RTS smoother (filterpy), P_sp a random walk"),
+    Method("wiener", "baroreflex.wiener_inverse:estimate",
+           "baroreflex.wiener_inverse:WienerConfig", "wiener",
+           "Wiener deconvolution of the linearised model, set-point spectrum from the data"),
 ):
     register(_m)
 _BUILT_IN.update(_REGISTRY)

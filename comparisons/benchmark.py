@@ -30,7 +30,7 @@ from baroreflex.segments import estimate_in_segments
 from comparisons.band_report import band_row, band_section
 
 PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}  # PIISNE SMAPE
-METHODS = ("algebraic", "ocp", "piisne", "smo", "static", "ukf")
+METHODS = ("algebraic", "ocp", "piisne", "smo", "static", "ukf", "wiener")
 #: Optional: PIISNE trained without L_ID (the ablation of paper section IX.A).
 ABLATION = "piisne_no_li"
 
@@ -277,7 +277,12 @@ def _write_outputs(out, recordings, methods, result):
                          f"{_cell(x, 'P_smape')} | {_cell(x, 'Psp_smape')} | "
                          f"{_cell(x, 'Psp_nrmse')} |")
     if result.get("scenarios"):
-        from comparisons.scenario_study import ORACLE_LAMBDAS, ORACLE_Q_PSP, ORACLE_WINDOWS_S
+        from comparisons.scenario_study import (
+            ORACLE_LAMBDAS,
+            ORACLE_Q_PSP,
+            ORACLE_RESOLUTIONS_HZ,
+            ORACLE_WINDOWS_S,
+        )
         from comparisons.scenario_study import table as scenario_table
 
         lines += ["", "## Per scenario: defaults against oracle-tuned settings", "",
@@ -286,10 +291,14 @@ def _write_outputs(out, recordings, methods, result):
                   "scored against the truth per recording (algebraic/static window "
                   f"{', '.join(f'{w:g}' for w in ORACLE_WINDOWS_S)} s; ocp lambda "
                   f"{', '.join(f'{x:g}' for x in ORACLE_LAMBDAS)}; ukf q_Psp "
-                  f"{', '.join(f'{x:g}' for x in ORACLE_Q_PSP)} mmHg^2/s). "
+                  f"{', '.join(f'{x:g}' for x in ORACLE_Q_PSP)} mmHg^2/s; wiener spectral "
+                  f"resolution {', '.join(f'{x:g}' for x in ORACLE_RESOLUTIONS_HZ)} Hz). "
                   "'<method>@true': estimated with the recording's true (simulated) "
                   "parameters. Scored on the whole recording (trimmed). 'static' is the "
-                  "quasi-static floor, 'ukf' the UKF + RTS peer.", ""]
+                  "quasi-static floor, 'ukf' the UKF + RTS peer, 'wiener' the linear "
+                  "empirical-Bayes deconvolution (strong on small fast set-point "
+                  "oscillations under white noise, weak far from one operating point and "
+                  "on beat-held heart rate).", ""]
         lines += scenario_table(result["scenarios"]["aggregate"])
         for f in result["scenarios"]["failures"]:
             lines.append(f"- failed: {f['task']}: {f['message']}")

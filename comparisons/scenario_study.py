@@ -8,6 +8,7 @@ method's "oracle-tuned" score, so the cost of the default is visible:
     algebraic, static   Savitzky-Golay window [s]   ORACLE_WINDOWS_S (window.adaptive off)
     ocp                 lambda                       ORACLE_LAMBDAS
     ukf                 q_Psp [mmHg^2/s]             ORACLE_Q_PSP
+    wiener              spectral resolution [Hz]     ORACLE_RESOLUTIONS_HZ
 
 Scores are P_sp SMAPE and NRMSE (and P), trimmed as in ``baroreflex.metrics``; the oracle
 picks the grid value of smallest P_sp SMAPE per recording. Recordings whose metadata carry
@@ -28,9 +29,10 @@ from baroreflex.parameters import Parameters
 ORACLE_WINDOWS_S = (2.0, 3.2, 4.0, 5.0, 6.4, 8.0, 10.0, 12.7, 16.0, 20.0, 25.0, 32.0, 40.0)
 ORACLE_LAMBDAS = (0.01, 0.03, 0.06, 0.1, 0.2, 0.3, 0.6, 1.0, 2.0, 3.0, 6.0)
 ORACLE_Q_PSP = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
+ORACLE_RESOLUTIONS_HZ = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
 #: smo and piisne_amortized have no oracle grid here (the SMO's gains are calibrated across
 #: recordings, the network has no knob): their rows show the default only
-STUDY_METHODS = ("static", "algebraic", "ocp", "ukf", "smo", "piisne_amortized")
+STUDY_METHODS = ("static", "algebraic", "ocp", "ukf", "wiener", "smo", "piisne_amortized")
 VARS = ("P", "Psp")
 
 
@@ -44,6 +46,9 @@ def oracle_configs(method: str):
         return [(f"lambda {lam:g}", override(base, lam=lam)) for lam in ORACLE_LAMBDAS]
     if method == "ukf":
         return [(f"q_Psp {q:g}", replace(base, q_Psp=q)) for q in ORACLE_Q_PSP]
+    if method == "wiener":
+        return [(f"resolution {w:g} Hz", replace(base, smoothing_hz=w))
+                for w in ORACLE_RESOLUTIONS_HZ]
     return []
 
 

@@ -1,16 +1,8 @@
 """How much of P_sp a heart-rate recording can give back: the Wiener filter of the linearised model.
 
-Around the equilibrium of a set-point P_sp0 the model is linear, x = (H, P) and
-
-    dx/dt = A x + B (P_sp - P_sp0),   H [bpm] = 60 x_1,   G(f) = 60 e_1' (2 pi i f I - A)^-1 B
-
-is the transfer function from the set-point [mmHg] to heart rate [bpm]. With white
-measurement noise of level sigma [bpm] at rate fs, the linear estimator of least mean square
-error is the Wiener deconvolution
-
-    X_hat(f) = conj(G) S_x / (|G|^2 S_x + S_n) Y(f),     S_n = sigma^2 (per FFT bin),
-
-where S_x is the power spectrum of P_sp. Two choices of S_x make two references:
+:mod:`baroreflex.wiener_inverse` deconvolves heart rate through the model linearised at the
+recording's operating point, with a set-point spectrum S_x estimated from the data (the
+registered method ``wiener``). Here the same filter is also given the *true* spectrum:
 
     genie   the periodogram of the true P_sp of *this* recording averaged over
             ``smoothing_hz``, with the true noise level: a method that knew the spectrum of the
@@ -39,69 +31,24 @@ next to what the linearised problem's information allows.
 
     python -m comparisons.wiener_reference [--scenarios fast] [--seeds 530] [--n 4]
         [--methods static,algebraic,ocp] [--smoothing 0.05,0.1] [--oversubtract 1.5]
+
+(the ``data`` columns are the ``wiener`` method's filter; pass ``--methods wiener`` to run the
+method itself, with its preprocessing, beside them)
 """
 
 from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from baroreflex.metrics import scored_mask, smape
-from baroreflex.model import casadi_rates, equilibrium
 from baroreflex.noise import estimate_noise_bpm
 from baroreflex.parameters import Parameters
-from baroreflex.units import hz_to_bpm
+from baroreflex.wiener_inverse import band_average, deconvolve, linearise, operating_setpoint
 
 SPECTRA = ("genie", "data")
-
-
-@dataclass(frozen=True)
-class LinearModel:
-    """The model linearised at the equilibrium of ``Psp0`` [mmHg]: H in s^-1, P in mmHg."""
-
-    Psp0: float
-    H0_bpm: float
-    P0: float
-    A: np.ndarray  # (2, 2) [s^-1 and mixed units]
-    B: np.ndarray  # (2,)
-
-    def transfer(self, f_hz: np.ndarray) -> np.ndarray:
-        """G(f) [bpm / mmHg] from the set-point to heart rate at frequencies ``f_hz``."""
-        f = np.atleast_1d(np.asarray(f_hz, float))
-        M = 2j * np.pi * f[:, None, None] * np.eye(2) - self.A
-        return hz_to_bpm(np.linalg.solve(M, np.broadcast_to(self.B, (f.size, 2))[..., None])
-                         [:, 0, 0])
-
-
-def linearise(Psp0: float, params: Parameters | None = None) -> LinearModel:
-    """The Jacobians of the model's rates at the equilibrium of ``Psp0`` (exact, by CasADi)."""
-    import casadi as ca
-
-    p = params or Parameters()
-    H0, P0 = equilibrium(Psp0, p)
-    H, P, Psp = ca.SX.sym("H"), ca.SX.sym("P"), ca.SX.sym("Psp")
-    dH, dP = casadi_rates(p)(H, P, Psp)
-    f = ca.vertcat(dH, dP)
-    jac = ca.Function("linearised_rates", [H, P, Psp],
-                      [ca.jacobian(f, ca.vertcat(H, P)), ca.jacobian(f, Psp)])
-    A, B = (np.array(m, float) for m in jac(H0, P0, Psp0))
-    return LinearModel(float(Psp0), float(hz_to_bpm(H0)), float(P0), A, B.ravel())
-
-
-def operating_setpoint(H_bpm: np.ndarray, params: Parameters | None = None) -> float:
-    """The set-point [mmHg] whose equilibrium heart rate is the recording's mean [bpm]."""
-    p = params or Parameters()
-    target = float(np.mean(H_bpm))
-    return float(brentq(lambda q: hz_to_bpm(equilibrium(q, p)[0]) - target, 20.0, 300.0))
-
-
-def _band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
-    k = max(1, int(round(smoothing_hz / df)))
-    return np.convolve(x, np.ones(k) / k, mode="same") if k > 1 else x
 
 
 def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
@@ -118,23 +65,15 @@ def wiener_setpoint(t: np.ndarray, H_bpm: np.ndarray, sigma_bpm: float, *,
         raise ValueError(f"spectrum must be one of {SPECTRA}, got {spectrum!r}")
     if spectrum != "data" and Psp_true is None:
         raise ValueError(f"spectrum {spectrum!r} needs the true set-point")
-    dt = float(t[1] - t[0])
     Psp0 = float(np.mean(Psp_true)) if spectrum != "data" else operating_setpoint(H_bpm, params)
     lin = linearise(Psp0, params)
-    N = H_bpm.size
-    y = np.r_[H_bpm, H_bpm[::-1]] - lin.H0_bpm
-    f = np.fft.rfftfreq(2 * N, dt)
-    G = lin.transfer(f)
-    Y = np.fft.rfft(y)
-    S_n = sigma_bpm**2 * 2 * N  # white noise of variance sigma^2, per bin of this FFT
-    if spectrum == "data":
-        S_x = np.maximum(_band_average(np.abs(Y) ** 2, f[1], smoothing_hz)
-                         - oversubtract * S_n, 0.0) / np.abs(G) ** 2
-    else:
+    S_x = None
+    if spectrum == "genie":
+        N, dt = len(H_bpm), float(t[1] - t[0])
         x = np.r_[Psp_true, Psp_true[::-1]] - Psp0
-        S_x = _band_average(np.abs(np.fft.rfft(x)) ** 2, f[1], smoothing_hz)
-    gain = np.conj(G) * S_x / (np.abs(G) ** 2 * S_x + S_n)
-    return np.fft.irfft(gain * Y, 2 * N)[:N] + Psp0
+        S_x = band_average(np.abs(np.fft.rfft(x)) ** 2, 1.0 / (2 * N * dt), smoothing_hz)
+    return deconvolve(t, H_bpm, sigma_bpm, lin, S_x, smoothing_hz=smoothing_hz,
+                      oversubtract=oversubtract)["Psp"]
 
 
 #: bands [Hz] of the error breakdown: below the Mayer band, Mayer, respiratory, above

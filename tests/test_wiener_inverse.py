@@ -1,4 +1,4 @@
-"""The Wiener reference: linearisation identities and small-signal recovery."""
+"""The Wiener inverse and reference: linearisation identities, small-signal recovery."""
 
 import numpy as np
 import pytest
@@ -7,7 +7,8 @@ from baroreflex.model import equilibrium, rates
 from baroreflex.parameters import Parameters
 from baroreflex.simulate import simulate
 from baroreflex.units import hz_to_bpm
-from comparisons.wiener_reference import linearise, operating_setpoint, wiener_setpoint
+from baroreflex.wiener_inverse import linearise, operating_setpoint
+from comparisons.wiener_reference import wiener_setpoint
 
 P = Parameters()
 
@@ -31,9 +32,11 @@ def test_zero_frequency_gain_is_the_equilibrium_slope():
     h = 1e-4
     slope = (hz_to_bpm(equilibrium(100.0 + h, P)[0])
              - hz_to_bpm(equilibrium(100.0 - h, P)[0])) / (2 * h)
-    G0 = linearise(100.0, P).transfer(0.0)[0]
-    assert abs(G0.imag) < 1e-12
-    assert G0.real == pytest.approx(slope, rel=1e-6)
+    G_H, G_P = linearise(100.0, P).transfer(0.0)[:, 0]
+    assert abs(G_H.imag) < 1e-12 and abs(G_P.imag) < 1e-12
+    assert G_H.real == pytest.approx(slope, rel=1e-6)
+    P_slope = (equilibrium(100.0 + h, P)[1] - equilibrium(100.0 - h, P)[1]) / (2 * h)
+    assert G_P.real == pytest.approx(P_slope, rel=1e-6)
 
 
 def test_operating_setpoint_inverts_the_equilibrium():
@@ -66,7 +69,7 @@ def test_noise_is_filtered_not_amplified():
     H = hz_to_bpm(traj.H) + rng.normal(0.0, 1.0, traj.t.size)
     est = wiener_setpoint(traj.t, H, 1.0, spectrum="data", smoothing_hz=0.05, params=P)
     rmse = np.sqrt(np.mean((est - traj.Psp)[300:-300] ** 2))
-    naive = 1.0 / abs(linearise(100.0, P).transfer(0.0)[0])
+    naive = 1.0 / abs(linearise(100.0, P).transfer(0.0)[0, 0])
     assert rmse < 0.3 * naive
 
 
@@ -75,3 +78,30 @@ def test_genie_spectrum_needs_the_truth():
         wiener_setpoint(np.arange(10.0), np.full(10, 100.0), 1.0, spectrum="genie")
     with pytest.raises(ValueError, match="spectrum must be"):
         wiener_setpoint(np.arange(10.0), np.full(10, 100.0), 1.0, spectrum="x")
+
+
+def test_operating_setpoint_outside_the_model_is_an_error_or_the_nearest_end():
+    from baroreflex.wiener_inverse import SETPOINT_RANGE
+
+    with pytest.raises(ValueError, match="not an equilibrium"):
+        operating_setpoint(np.full(10, 5.0), P)
+    assert operating_setpoint(np.full(10, 5.0), P, clip=True) == SETPOINT_RANGE[0]
+
+
+def test_method_recovers_p_and_psp_of_a_small_oscillation(params):
+    """The registered method on clean simulated heart rate: P_sp and P come back to a few
+    percent of a 1 mmHg oscillation (P through the linear transfer G_P)."""
+    from baroreflex import methods
+    from baroreflex.recording import Recording
+    from baroreflex.wiener_inverse import WienerConfig
+
+    t_fine = np.arange(0.0, 400.0 + 1e-9, 0.01)
+    Psp = 100.0 + 1.0 * np.sin(2 * np.pi * 0.08 * t_fine)
+    traj = simulate(t_fine, Psp, params, keep_every=20)
+    rec = Recording(traj.t, hz_to_bpm(traj.H), traj.P, traj.Psp, name="osc")
+    est = methods.get("wiener").estimate(rec, params, WienerConfig(noise_bpm=1e-3))
+    inner = slice(250, -250)
+    assert est.ok, est.message
+    assert np.max(np.abs(est.Psp[inner] - traj.Psp[inner])) < 0.06
+    assert np.max(np.abs(est.P[inner] - traj.P[inner])) < 0.06 * np.ptp(traj.P[inner])
+    assert np.max(np.abs(est.H[inner] - hz_to_bpm(traj.H[inner]))) < 0.05
