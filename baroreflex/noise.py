@@ -12,6 +12,10 @@ a projection), hence the correction. The MAD keeps isolated spikes (ectopic beat
 Unlike estimators built on differences, the residual to a fit also sees the quantisation
 "noise" of heart rate formed from beat times: sample-and-hold leaves runs of identical
 samples, whose differences are mostly 0 (a difference-based MAD reads ~0 there).
+
+The same residual tells which kind of noise sigma measures (:func:`residual_lag1`): white
+noise leaves a negative lag-1 correlation (about -0.27 at 5 Hz, the local cubic's
+projection), heart rate held over each beat a positive one (about +0.2).
 """
 
 from __future__ import annotations
@@ -46,3 +50,17 @@ def estimate_noise_bpm(H_bpm: np.ndarray, dt: float, window_s: float = WINDOW_S,
     r = (H - savgol_filter(H, window, order))[half:H.size - half]
     mad = float(np.median(np.abs(r - np.median(r))))
     return max(SIGMA_FLOOR_BPM, 1.4826 * mad / residual_scale(window, order))
+
+
+def residual_lag1(H_bpm: np.ndarray, dt: float, window_s: float = WINDOW_S) -> float:
+    """Lag-1 autocorrelation of the noise estimator's residual H - SG(H): the noise's colour,
+    negative for white noise, positive for beat-held heart rate (0 when there is too little
+    data or no residual)."""
+    H = np.asarray(H_bpm, float)
+    window = odd_window(window_s, dt, 7)
+    if H.size < 3 * window:
+        return 0.0
+    r = (H - savgol_filter(H, window, ORDER))[window:-window]
+    r = r - r.mean()
+    denom = float(np.dot(r, r))
+    return float(np.dot(r[:-1], r[1:]) / denom) if denom > 0 else 0.0

@@ -15,6 +15,14 @@ changes faster than the reflex's own dynamics are not set-point changes to a for
 ignores those dynamics, and GCV (which predicts H, not P_sp) keeps them. The floor was chosen
 on scenario seeds 700, 701 (5 s: default / oracle P_sp SMAPE 1.09 on fast, 1.05 on mixed, was
 1.26 and 1.13) and checked on seeds 520, 521 (1.08 and 1.12; slow, beats, noisy unchanged).
+Where the error is mostly held over beats (noise colour, :func:`baroreflex.noise.residual_lag1`,
+positive: beat quantisation, ectopic beats held for an RR interval; white noise on top pulls
+it negative) the floor is ``BEAT_HELD_MIN_WINDOW_S`` (8 s): the held error is correlated over
+a beat and passes GCV's 0.4 s sub-series as signal, and on fast beat-held recordings of the
+``mixed`` class the 5 s floor cost 1.26-1.27 x the oracle. Measured per scenario class over
+seeds 500, 530, 560, 580, 590-640 and 700, 701 (4 recordings each, default / oracle): mixed
+at most 1.08 (was 1.21); slow, fast, beats and noisy unchanged (their beat-held recordings
+choose longer windows anyway).
 """
 
 from __future__ import annotations
@@ -47,8 +55,9 @@ from baroreflex.units import hz_to_bpm
 
 METHOD = "static"
 S_FLOOR = 1e-9
-#: smallest candidate smoothing window [s] (see the module docstring)
+#: smallest candidate smoothing window [s], and on beat-held heart rate (module docstring)
 MIN_WINDOW_S = 5.0
+BEAT_HELD_MIN_WINDOW_S = 8.0
 
 
 def _static_window() -> WindowChoice:
@@ -58,10 +67,12 @@ def _static_window() -> WindowChoice:
 @dataclass(frozen=True)
 class StaticConfig:
     """As :class:`baroreflex.algebraic_inverse.AlgebraicConfig`; the window's candidates
-    start at :data:`MIN_WINDOW_S`."""
+    start at :data:`MIN_WINDOW_S`, and at ``beat_held_min_window_s`` [s] where the noise's
+    colour says the heart rate is held over each beat."""
 
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
     window: WindowChoice = field(default_factory=_static_window)
+    beat_held_min_window_s: float = BEAT_HELD_MIN_WINDOW_S
     margins: Margins = field(default_factory=Margins)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
@@ -88,13 +99,36 @@ def static_invert(H, p: Parameters, margins: Margins | None = None) -> dict:
             "in_CLI": in_CLI(s_raw, Y, p), "in_A_stab": in_A_stab(s_raw, Y, p, m)}
 
 
+def _window_for(recording: Recording, cfg: StaticConfig) -> tuple[WindowChoice, float | None]:
+    """The window choice for ``recording``: ``cfg.window`` with candidates from
+    ``cfg.beat_held_min_window_s`` on beat-held heart rate; and the noise colour measured
+    (None when the window is not chosen from the data)."""
+    from dataclasses import replace
+
+    from baroreflex.noise import residual_lag1
+    from baroreflex.preprocess import resample_uniform
+
+    if not cfg.window.adaptive:
+        return cfg.window, None
+    rec, _ = resample_uniform(recording, cfg.preprocess.fs_hz)
+    color = residual_lag1(rec.H, float(rec.t[1] - rec.t[0]))
+    longer = tuple(w for w in cfg.window.grid_s if w >= cfg.beat_held_min_window_s)
+    if color > 0 and longer:
+        return replace(cfg.window, grid_s=longer), color
+    return cfg.window, color
+
+
 def estimate(recording: Recording, params: Parameters | None = None,
              config: StaticConfig | None = None) -> Estimate:
     """Reconstruct P and P_sp of ``recording`` with the quasi-static inverse."""
     p = params or Parameters()
     cfg = config or StaticConfig()
     start = time.perf_counter()
-    pre, choice = adaptive_preprocess(recording, cfg.preprocess, cfg.window)
+    window, color = _window_for(recording, cfg)
+    pre, choice = adaptive_preprocess(recording, cfg.preprocess, window)
+    if color is not None:
+        choice = {**choice, "noise_color": color,
+                  "candidates_from_s": float(min(window.grid_s))}
     f = filter_heart_rate(recording, pre)
     r = static_invert(f.H, p, cfg.margins)
     return finish_estimate(

@@ -30,8 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from baroreflex.noise import WINDOW_S, estimate_noise_bpm
-from baroreflex.preprocess import odd_window
+from baroreflex.noise import estimate_noise_bpm, residual_lag1
 
 N_CONTEXT = 4
 NAMES = ("noise", "mayer_band", "respiratory_band", "noise_color")
@@ -52,21 +51,6 @@ def band_rms(x: np.ndarray, dt: float, band: tuple[float, float]) -> float:
     f = np.fft.rfftfreq(n, dt)
     inside = (f >= band[0]) & (f < band[1])
     return float(np.sqrt(2.0 * np.sum(np.abs(X[inside]) ** 2)) / n)
-
-
-def residual_lag1(H_bpm: np.ndarray, dt: float) -> float:
-    """Lag-1 autocorrelation of H - SG(H) (the noise estimator's residual; 0 when there is
-    too little data or no residual)."""
-    from scipy.signal import savgol_filter
-
-    H = np.asarray(H_bpm, float)
-    window = odd_window(WINDOW_S, dt, 7)
-    if H.size < 3 * window:
-        return 0.0
-    r = (H - savgol_filter(H, window, 3))[window:-window]
-    r = r - r.mean()
-    denom = float(np.dot(r, r))
-    return float(np.dot(r[:-1], r[1:]) / denom) if denom > 0 else 0.0
 
 
 def context_features(H_measured_bpm: np.ndarray, H_in_bpm: np.ndarray, dt: float) -> np.ndarray:

@@ -63,3 +63,24 @@ def test_static_window_candidates_start_at_the_floor():
     unrestricted = static_estimate(rec, config=StaticConfig(window=WindowChoice()))
     assert unrestricted.extra["smoothing"]["savgol_window_s"] < MIN_WINDOW_S  # GCV: 2.5 s
     assert static_estimate(rec).extra["smoothing"]["savgol_window_s"] >= MIN_WINDOW_S
+
+
+def test_static_window_floor_is_longer_on_beat_held_heart_rate():
+    from dataclasses import replace
+
+    from baroreflex.static_inverse import BEAT_HELD_MIN_WINDOW_S, MIN_WINDOW_S, StaticConfig
+    from baroreflex.synthetic import Fast
+
+    held = next(Fast(duration_s=300, beats=True, noise_bpm=0.5, beat_jitter_s=0.003,
+                     ectopic_rate=0.02)  # the beat-held kind of the mixed class
+                .recordings(1, seed=1))
+    white = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
+    on_held = static_estimate(held).extra["smoothing"]
+    on_white = static_estimate(white).extra["smoothing"]
+    assert on_held["noise_color"] > 0 > on_white["noise_color"]
+    assert on_held["candidates_from_s"] >= BEAT_HELD_MIN_WINDOW_S
+    assert on_held["savgol_window_s"] >= BEAT_HELD_MIN_WINDOW_S
+    assert on_white["candidates_from_s"] == pytest.approx(MIN_WINDOW_S)
+    same = replace(StaticConfig(), beat_held_min_window_s=MIN_WINDOW_S)
+    assert static_estimate(held, config=same).extra["smoothing"]["candidates_from_s"] \
+        == pytest.approx(MIN_WINDOW_S)
