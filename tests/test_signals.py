@@ -12,9 +12,13 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# A batch of slow tasks: each worker writes its pid to DIR/<n>.pid, then sleeps.
+# A batch of slow tasks: each worker writes its pid to DIR/<n>.pid, then sleeps. It starts
+# from a terminal's signal state (SIGINT delivered, Python's handler), whatever the state of
+# the test process that launches it.
 BATCH = textwrap.dedent("""
-    import os, sys, time
+    import os, signal, sys, time
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from pathlib import Path
     from baroreflex.batch import TaskResult, interrupt_on_sigterm, run_batch
 
