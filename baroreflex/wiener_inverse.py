@@ -28,8 +28,8 @@ Mayer and respiratory oscillations) it is the most accurate method measured, bec
 spectrum lets the respiratory band through that the OCP's prior and the algebraic inverse's
 window damp. It is linear and assumes white noise, so it loses far from one operating point
 (``slow`` bumps of tens of mmHg) and on beat-held heart rate, whose noise is not white
-(``beats``, seeds 530 and 560: P_sp SMAPE 0.0071 and 0.0061 against the OCP's 0.0016 and
-0.0013). A peer, not a default.
+(``beats``, seed 580: P_sp SMAPE 0.0071 against the OCP's 0.0015, in one
+``bench_scenarios`` table). A peer, not a default.
 """
 
 from __future__ import annotations
