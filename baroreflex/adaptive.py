@@ -48,16 +48,23 @@ class WindowChoice:
         grid_s: candidate windows [s].
         step_s: spacing [s] of the interleaved sub-series GCV is evaluated on.
         factor: the chosen window is the GCV window times this (clipped to the grid).
+        beat_held_min_s: when set [s], and the noise's colour says the heart rate's error is
+            held over beats (:func:`baroreflex.noise.residual_lag1` of the heart rate before
+            despiking, positive), candidates shorter than this are dropped (if any remain):
+            the held error is correlated over a beat and passes the sub-series as signal.
     """
 
     adaptive: bool = True
     grid_s: tuple[float, ...] = DEFAULT_GRID_S
     step_s: float = 0.4
     factor: float = 1.0
+    beat_held_min_s: float | None = None
 
     def __post_init__(self):
         if not self.grid_s or min(self.grid_s) <= 0 or self.step_s < 0 or not self.factor > 0:
             raise ValueError("need a positive grid_s, step_s >= 0 and factor > 0")
+        if self.beat_held_min_s is not None and not self.beat_held_min_s > 0:
+            raise ValueError("beat_held_min_s must be > 0 (or None)")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -92,16 +99,25 @@ def choose_window_s(H_bpm: np.ndarray, dt: float, choice: WindowChoice | None = 
     """
     c = choice or WindowChoice()
     H = np.asarray(H_bpm, float)
+    grid, colour = c.grid_s, {}
+    if c.beat_held_min_s is not None:
+        from baroreflex.noise import residual_lag1
+
+        color = residual_lag1(H, dt)
+        longer = tuple(g for g in grid if g >= c.beat_held_min_s)
+        if color > 0 and longer:
+            grid = longer
+        colour = {"noise_color": color, "candidates_from_s": float(min(grid))}
     if despike and H.size > 25:
         H, _ = hampel(H, odd_window(4.0, dt, 3), 3.0, 5.0)
-    scores = gcv_curve(H, dt, c.grid_s, c.step_s)
+    scores = gcv_curve(H, dt, grid, c.step_s)
     finite = np.isfinite(scores)
-    w_gcv = float(c.grid_s[int(np.argmin(np.where(finite, scores, np.inf)))]) if finite.any() \
-        else float(min(c.grid_s))
-    w = float(np.clip(w_gcv * c.factor, min(c.grid_s), max(c.grid_s)))
+    w_gcv = float(grid[int(np.argmin(np.where(finite, scores, np.inf)))]) if finite.any() \
+        else float(min(grid))
+    w = float(np.clip(w_gcv * c.factor, min(grid), max(grid)))
     return w, {"savgol_window_s": w, "gcv_window_s": w_gcv,
                "gcv_scores": {f"{g:g}": (float(s) if np.isfinite(s) else None)
-                              for g, s in zip(c.grid_s, scores, strict=True)}}
+                              for g, s in zip(grid, scores, strict=True)}, **colour}
 
 
 def lambda_from_window(window_s: float, lam_ref: float, w_ref_s: float,

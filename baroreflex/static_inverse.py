@@ -61,18 +61,18 @@ BEAT_HELD_MIN_WINDOW_S = 8.0
 
 
 def _static_window() -> WindowChoice:
-    return WindowChoice(grid_s=tuple(w for w in DEFAULT_GRID_S if w >= MIN_WINDOW_S))
+    return WindowChoice(grid_s=tuple(w for w in DEFAULT_GRID_S if w >= MIN_WINDOW_S),
+                        beat_held_min_s=BEAT_HELD_MIN_WINDOW_S)
 
 
 @dataclass(frozen=True)
 class StaticConfig:
     """As :class:`baroreflex.algebraic_inverse.AlgebraicConfig`; the window's candidates
-    start at :data:`MIN_WINDOW_S`, and at ``beat_held_min_window_s`` [s] where the noise's
-    colour says the heart rate is held over each beat."""
+    start at :data:`MIN_WINDOW_S`, and at :data:`BEAT_HELD_MIN_WINDOW_S` where the noise's
+    colour says the heart rate is held over each beat (``window.beat_held_min_s``)."""
 
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
     window: WindowChoice = field(default_factory=_static_window)
-    beat_held_min_window_s: float = BEAT_HELD_MIN_WINDOW_S
     margins: Margins = field(default_factory=Margins)
     metrics: MetricsConfig = field(default_factory=MetricsConfig)
 
@@ -99,36 +99,13 @@ def static_invert(H, p: Parameters, margins: Margins | None = None) -> dict:
             "in_CLI": in_CLI(s_raw, Y, p), "in_A_stab": in_A_stab(s_raw, Y, p, m)}
 
 
-def _window_for(recording: Recording, cfg: StaticConfig) -> tuple[WindowChoice, float | None]:
-    """The window choice for ``recording``: ``cfg.window`` with candidates from
-    ``cfg.beat_held_min_window_s`` on beat-held heart rate; and the noise colour measured
-    (None when the window is not chosen from the data)."""
-    from dataclasses import replace
-
-    from baroreflex.noise import residual_lag1
-    from baroreflex.preprocess import resample_uniform
-
-    if not cfg.window.adaptive:
-        return cfg.window, None
-    rec, _ = resample_uniform(recording, cfg.preprocess.fs_hz)
-    color = residual_lag1(rec.H, float(rec.t[1] - rec.t[0]))
-    longer = tuple(w for w in cfg.window.grid_s if w >= cfg.beat_held_min_window_s)
-    if color > 0 and longer:
-        return replace(cfg.window, grid_s=longer), color
-    return cfg.window, color
-
-
 def estimate(recording: Recording, params: Parameters | None = None,
              config: StaticConfig | None = None) -> Estimate:
     """Reconstruct P and P_sp of ``recording`` with the quasi-static inverse."""
     p = params or Parameters()
     cfg = config or StaticConfig()
     start = time.perf_counter()
-    window, color = _window_for(recording, cfg)
-    pre, choice = adaptive_preprocess(recording, cfg.preprocess, window)
-    if color is not None:
-        choice = {**choice, "noise_color": color,
-                  "candidates_from_s": float(min(window.grid_s))}
+    pre, choice = adaptive_preprocess(recording, cfg.preprocess, cfg.window)
     f = filter_heart_rate(recording, pre)
     r = static_invert(f.H, p, cfg.margins)
     return finish_estimate(

@@ -81,6 +81,7 @@ def test_static_window_floor_is_longer_on_beat_held_heart_rate():
     assert on_held["candidates_from_s"] >= BEAT_HELD_MIN_WINDOW_S
     assert on_held["savgol_window_s"] >= BEAT_HELD_MIN_WINDOW_S
     assert on_white["candidates_from_s"] == pytest.approx(MIN_WINDOW_S)
-    same = replace(StaticConfig(), beat_held_min_window_s=MIN_WINDOW_S)
+    same = replace(StaticConfig(), window=replace(StaticConfig().window,
+                                                  beat_held_min_s=MIN_WINDOW_S))
     assert static_estimate(held, config=same).extra["smoothing"]["candidates_from_s"] \
         == pytest.approx(MIN_WINDOW_S)
