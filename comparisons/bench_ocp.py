@@ -23,10 +23,10 @@ from inverse_ocp.problem import OCPConfig
 from inverse_ocp.solve import estimate as ocp
 
 VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
-#: The default before issue 10: lambda 1, the fixed 12 s window, IPOPT's own refinement and
-#: multiplier initialisation.
-PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, min_refinement_steps=1,
-                            constr_mult_init_max=1000.0)
+#: The default before issue 10: lambda 1, the fixed 12 s window, no prior mean, IPOPT's own
+#: refinement and multiplier initialisation.
+PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, kind="none",
+                            min_refinement_steps=1, constr_mult_init_max=1000.0)
 
 
 def _row(label, ests, extra=""):

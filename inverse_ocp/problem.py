@@ -1,6 +1,6 @@
 """The joint state-input recovery problem (paper eq. joint_reconstruction_stable), as data.
 
-    minimise   1/2 int rho((H(t) - H_m(t)) / sigma) w(t) dt  +  (lambda / sigma) R(P_sp)
+    minimise   1/2 int rho((H(t) - H_m(t)) / sigma) w(t) dt  +  (lambda / sigma) R(P_sp - m)
     over       H(t), P(t), P_sp(t)
     subject to dH/dt = f_H(H, P, P_sp),  dP/dt = f_P(H, P, P_sp)          (hard, collocated)
                eps_sat <= s <= 1 - eps_sat                              (A_stab)
@@ -15,12 +15,14 @@ sigma while the data term is normalised by sigma^2: measured, one lambda then se
 w(t) = 0 on samples flagged as artefacts; R is the total variation int |dP_sp/dt| dt
 ("tv", favours piecewise-constant P_sp), the total variation of the slope
 int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), or
-int (dP_sp/dt)^2 dt ("quadratic").
+int (dP_sp/dt)^2 dt ("quadratic"); m(t) is a prior mean of P_sp chosen from the data (the
+empirical-Bayes Wiener inverse's band above 0.1 Hz where the noise is white, else 0:
+:mod:`inverse_ocp.prior`).
 
 The settings are kept apart the way rockit keeps them apart:
 
     OCPProblem           what is solved: loss, regulariser, bounds and margins
-    Weighting            lambda and sigma: NLP parameters, chosen per recording from the data
+    Weighting            lambda, sigma and m: NLP parameters, chosen per recording from the data
     TranscriptionConfig  how the problem becomes an NLP: collocation scheme, C_LI as bounds/rows
     SolverOptions        IPOPT limits and verbosity
     WindowConfig         long recordings in overlapping windows
@@ -39,6 +41,7 @@ from dataclasses import asdict, dataclass, field
 from baroreflex.adaptive import WindowChoice, lambda_from_window
 from baroreflex.left_inverse import Margins
 from baroreflex.preprocess import PreprocessConfig
+from inverse_ocp.prior import PriorMean
 
 SCHEMES = ("trapezoidal", "radau")
 REGULARIZERS = ("tv", "tv2", "quadratic")
@@ -87,6 +90,9 @@ class Weighting:
         noise_bpm: sigma [bpm]; None estimates it from the data (:mod:`baroreflex.noise`).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
+        prior: the prior mean m of P_sp the regulariser is centred on, R(P_sp - m)
+            (:mod:`inverse_ocp.prior`); when one is used and ``lam`` is None, lambda is
+            multiplied by ``prior.lam_factor``.
     """
 
     lam: float | None = None
@@ -95,6 +101,7 @@ class Weighting:
     lam_window_ref_s: float = 12.7
     lam_exponent: float = 1.5
     window: WindowChoice = field(default_factory=WindowChoice)
+    prior: PriorMean = field(default_factory=PriorMean)
 
     def __post_init__(self):
         if self.lam is not None and self.lam < 0:
@@ -104,12 +111,13 @@ class Weighting:
         if not (self.lam_ref > 0 and self.lam_window_ref_s > 0):
             raise ValueError("lam_ref and lam_window_ref_s must be > 0")
 
-    def lambda_for(self, window_s: float) -> float:
-        """The lambda used with smoothing window ``window_s`` [s]."""
+    def lambda_for(self, window_s: float, with_mean: bool = False) -> float:
+        """The lambda used with smoothing window ``window_s`` [s] (and a prior mean)."""
         if self.lam is not None:
             return self.lam
-        return lambda_from_window(window_s, self.lam_ref, self.lam_window_ref_s,
-                                  self.lam_exponent)
+        lam = lambda_from_window(window_s, self.lam_ref, self.lam_window_ref_s,
+                                 self.lam_exponent)
+        return lam * self.prior.lam_factor if with_mean else lam
 
 
 @dataclass(frozen=True)
@@ -201,17 +209,17 @@ class BandOptions:
     Attributes:
         level: probability of the central band (0.9); 0 turns bands off.
         scale: calibration factor on the Laplace standard deviation, fitted on simulated
-            recordings (4 x 600 s per scenario slow/fast/beats/noisy and seed 600, 601, 700,
-            701: the factor keeping every scenario's 90 % coverage furthest inside
-            [0.85, 0.95]) and validated on held-out seeds (``comparisons/bench_bands.py``).
-            It covers the regularisation bias that the Laplace spread does not see (fast
-            set-point changes the prior smooths).
+            recordings (4 x 600 s per scenario slow/fast/beats/noisy and seed 600, 601: the
+            factor keeping every scenario's 90 % coverage furthest inside [0.85, 0.95]) and
+            validated on held-out seeds 700, 701, 800, 801 (``comparisons/bench_bands.py``).
+            It covers what the Laplace spread does not see: the regularisation bias on fast
+            set-point changes, and the prior mean's own error (it is taken as known).
         tv_smoothing: eps of the locally quadratic TV / TV2 prior, as a multiple of the RMS
             slope change of the solution.
     """
 
     level: float = 0.9
-    scale: float = 1.07
+    scale: float = 1.135
     tv_smoothing: float = 0.1
 
     def __post_init__(self):

@@ -7,7 +7,8 @@
        despiked samples are artefacts, given zero data weight, and flagged;
     3. sigma, the noise level of H, estimated from the data when not given
        (:mod:`baroreflex.noise`: blind to the physiological bands, sees beat quantisation);
-    4. lambda chosen from the data unless given (:class:`inverse_ocp.problem.Weighting`);
+    4. the prior mean of P_sp (:mod:`inverse_ocp.prior`) and lambda chosen from the data
+       unless given (:class:`inverse_ocp.problem.Weighting`);
        warm start from the algebraic inverse; IPOPT with exact Hessian; long recordings in
        overlapping windows of one reused NLP;
     5. post-solve checks: IPOPT's status, and runs where the fit misses the data by more
@@ -36,6 +37,7 @@ from baroreflex.parameters import Parameters
 from baroreflex.preprocess import filter_heart_rate
 from baroreflex.recording import Recording
 from inverse_ocp.diagnostics import data_violations, misfit_runs
+from inverse_ocp.prior import prior_mean
 from inverse_ocp.problem import OCPConfig
 from inverse_ocp.transcription import transcription_for
 from inverse_ocp.uncertainty import BandAccumulator
@@ -84,7 +86,8 @@ def estimate(
         artefact[v.start:v.stop] = True
     weights = np.where(artefact | f.despiked, 0.0, 1.0)
     sigma = cfg.weighting.noise_bpm or estimate_noise_bpm(f.H_measured, dt)
-    lam = cfg.weighting.lambda_for(pre.savgol_window_s)
+    mean, prior = prior_mean(t, f.H_despiked, f.H_measured, sigma, p, cfg.weighting.prior)
+    lam = cfg.weighting.lambda_for(pre.savgol_window_s, with_mean=mean is not None)
 
     # warm start inside the bounds: P >= P_min, s in A_stab
     P0 = warm["P"] if cfg.problem.P_min is None else np.maximum(warm["P"], cfg.problem.P_min)
@@ -103,8 +106,9 @@ def estimate(
     active = {}
     band = BandAccumulator(nlp, cfg.band, N)
     for (a, b), w in zip(plan, blend_weights(plan, N), strict=True):
-        x0 = nlp.initial_guess(H0[a:b], P0[a:b], Psp0[a:b], dt)
-        sol = nlp.solve(f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt, x0)
+        m = None if mean is None else mean[a:b]
+        x0 = nlp.initial_guess(H0[a:b], P0[a:b], Psp0[a:b], dt, m)
+        sol = nlp.solve(f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt, x0, m)
         iterations += sol["iterations"]
         statuses.append(sol["return_status"])
         obj["data"] += sol["objective_data"]
@@ -119,6 +123,7 @@ def estimate(
     seconds = time.perf_counter() - start
     extra = {"noise_bpm": sigma, "noise_estimated": cfg.weighting.noise_bpm is None,
              "lam": lam, "lam_chosen_from_data": cfg.weighting.lam is None,
+             "prior_mean": prior,
              "smoothing": smoothing,
              "build_seconds": build_seconds, "nlp_cached": cached, "windows": len(plan),
              "ipopt_status": statuses, "objective": obj, "active_constraints": active,

@@ -12,7 +12,8 @@ Schemes:
     radau(d)      d Radau IIA points per interval; the collocation polynomial through the node
                   and the d points matches f at each point; degree 1 is implicit Euler.
 
-The data (H_m, weights), sigma, lambda and dt are NLP parameters: one build serves every
+The data (H_m, weights), sigma, lambda, dt and the prior mean m of P_sp (the regulariser
+acts on P_sp - m; :mod:`inverse_ocp.prior`) are NLP parameters: one build serves every
 recording (or window) with the same number of samples, structure and model parameters.
 """
 
@@ -92,6 +93,7 @@ class Transcription:
         Hm = ca.MX.sym("H_m", self.N)  # bpm
         w = ca.MX.sym("w", self.N)  # data weights (0 = artefact)
         sigma, lam, dt = ca.MX.sym("sigma"), ca.MX.sym("lambda"), ca.MX.sym("dt")
+        mean = ca.MX.sym("mean", self.n_coll)  # prior mean of P_sp [mmHg]
         h, pn, q = L.take(x, "h"), L.take(x, "p"), L.take(x, "q")
 
         # states and input at the collocation points, in model units (s^-1, mmHg)
@@ -151,8 +153,9 @@ class Transcription:
         else:
             J_data = dt * ca.sum1(0.5 * w * r**2)
 
-        # regularisation of P_sp along the collocation points (mmHg, s)
-        dPsp = Psp[1:] - Psp[:-1]
+        # regularisation of P_sp - m along the collocation points (mmHg, s)
+        dev = Psp - mean
+        dPsp = dev[1:] - dev[:-1]
         if cfg.regularizer == "tv2":
             # slope change between consecutive intervals, |d(dP_sp/dt)| summed = TV of slope
             slope = dPsp / spacing
@@ -170,7 +173,7 @@ class Transcription:
             J_reg = lam * ca.sum1(dPsp**2 / spacing)
 
         self.g_lb, self.g_ub = np.concatenate(lbg), np.concatenate(ubg)
-        nlp = {"x": x, "p": ca.vertcat(Hm, w, sigma, lam, dt), "f": J_data + J_reg,
+        nlp = {"x": x, "p": ca.vertcat(Hm, w, sigma, lam, dt, mean), "f": J_data + J_reg,
                "g": ca.vertcat(*g)}
         opt = self.solver_options
         opts = {
@@ -221,8 +224,9 @@ class Transcription:
         self.lbx, self.ubx = lbx, ubx
 
     # ------------------------------------------------------------------ solving
-    def initial_guess(self, H_bpm, P, Psp, dt: float) -> np.ndarray:
-        """Decision vector from node trajectories (e.g. the algebraic inverse), step dt [s]."""
+    def initial_guess(self, H_bpm, P, Psp, dt: float, mean=None) -> np.ndarray:
+        """Decision vector from node trajectories (e.g. the algebraic inverse), step dt [s];
+        ``mean`` the prior mean of P_sp at the nodes (the slacks start at R(P_sp - m))."""
         L, x0 = self.layout, np.zeros(self.n_x)
         x0[slice(*L.blocks["h"])] = H_bpm / SCALE_H
         x0[slice(*L.blocks["p"])] = P / SCALE_P
@@ -238,7 +242,8 @@ class Transcription:
         else:
             x0[slice(*L.blocks["q"])] = q_nodes
         if "z_up" in L.blocks:
-            step = np.diff(self._at_collocation_points(x0)) / SCALE_P
+            dev = self._at_collocation_points(x0) - self.mean_at_collocation_points(mean)
+            step = np.diff(dev) / SCALE_P
             if self.problem.regularizer == "tv2":
                 step = np.diff(step / (dt * self._spacing_fraction(step.size)))
             x0[slice(*L.blocks["z_up"])] = np.maximum(step, 0.0) + 1e-6
@@ -259,8 +264,24 @@ class Transcription:
         P = (x[slice(*L.blocks["pc"])] if self.radau else x[slice(*L.blocks["p"])]) * SCALE_P
         return P - x[slice(*L.blocks["q"])] * SCALE_P
 
-    def solve(self, H_m_bpm, weights, sigma_bpm, lam, dt, x0) -> dict:
-        par = np.r_[H_m_bpm, weights, sigma_bpm, lam, dt]
+    def mean_at_collocation_points(self, mean_nodes) -> np.ndarray:
+        """The prior mean [mmHg] at the collocation points from its node values (None: 0)."""
+        if mean_nodes is None:
+            return np.zeros(self.n_coll)
+        mean_nodes = np.asarray(mean_nodes, float)
+        if not self.radau:
+            return mean_nodes
+        tau, _ = radau_matrices(self.scheme.degree)
+        t_nodes = np.arange(self.N, dtype=float)
+        return np.interp((t_nodes[:-1, None] + tau[None, :]).ravel(), t_nodes, mean_nodes)
+
+    def parameters(self, H_m_bpm, weights, sigma_bpm, lam, dt, mean=None) -> np.ndarray:
+        """The NLP's parameter vector; ``mean`` is the prior mean of P_sp at the nodes."""
+        return np.r_[H_m_bpm, weights, sigma_bpm, lam, dt,
+                     self.mean_at_collocation_points(mean)]
+
+    def solve(self, H_m_bpm, weights, sigma_bpm, lam, dt, x0, mean=None) -> dict:
+        par = self.parameters(H_m_bpm, weights, sigma_bpm, lam, dt, mean)
         res = self.solver(x0=x0, p=par, lbx=self.lbx, ubx=self.ubx, lbg=self.g_lb, ubg=self.g_ub)
         stats = self.solver.stats()
         x = np.asarray(res["x"]).ravel()
@@ -278,6 +299,7 @@ class Transcription:
             "H_bpm": SCALE_H * x[slice(*self.layout.blocks["h"])],
             "P": SCALE_P * x[slice(*self.layout.blocks["p"])],
             "coll": {"P": P, "Psp": Psp, "s": s, "Y": Y, "D": D},
+            "mean": np.zeros(self.N) if mean is None else np.asarray(mean, float),
         }
         out.update(self.at_nodes(out["coll"]))
         return out

@@ -103,6 +103,14 @@ def _difference_rows(N: int, order: int, dt: float):
                              shape=(n_rows, 3 * N))
 
 
+def _mean_differences(mean, order: int, dt: float):
+    """The prior mean's differences in the regulariser's units (0 without a mean)."""
+    if mean is None:
+        return 0.0
+    d = np.diff(np.asarray(mean, float), order)
+    return d if order == 1 else d / dt
+
+
 def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
                     tv_smoothing: float, curvature: bool = True):
     """(W, A, active): the Hessian of the Lagrangian / dt over the node variables (with the
@@ -134,7 +142,7 @@ def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
     reg = nlp.problem.regularizer
     order = 2 if reg == "tv2" else 1
     R = _difference_rows(N, order, dt)
-    d = R @ V.ravel()
+    d = R @ V.ravel() - _mean_differences(sol.get("mean"), order, dt)
     if reg == "quadratic":
         weight = np.full(d.size, 2.0 * lam / dt / dt)  # lam sum dP^2 / dt, / dt
     else:

@@ -39,7 +39,7 @@ def _lagrangian_hessian_fd(nlp, sol, H_m, weights, sigma, lam, dt, step=1e-4):
     """Hessian of (f + lam_g^T g) / dt over the node variables (h_k, p_k, q_k), by central
     second differences of the NLP's own objective and constraint rows."""
     N = nlp.N
-    par = np.r_[H_m, weights, sigma, lam, dt]
+    par = nlp.parameters(H_m, weights, sigma, lam, dt)
     mu = sol["lam_g"]
 
     def lagrangian(x):
@@ -69,7 +69,7 @@ def test_laplace_precision_matches_finite_difference_hessian(tiny):
     scale = np.abs(fd).max()
     np.testing.assert_allclose(W.toarray(), fd, atol=1e-5 * scale)
     # and the constraint Jacobian against finite differences of the dynamics rows
-    par = np.r_[H_m, w, sigma, lam, dt]
+    par = nlp.parameters(H_m, w, sigma, lam, dt)
     N = nlp.N
     order = np.array([c * N + k for k in range(N) for c in range(3)])
     J = np.zeros((2 * (N - 1), 3 * N))

@@ -1,0 +1,103 @@
+"""The prior mean of P_sp: the empirical-Bayes Wiener inverse's band above a cut-off.
+
+The OCP's regulariser is R(P_sp - m), the total variation of the slope of the set-point's
+deviation from a prior mean m [mmHg]. With m = 0 (the paper's problem) the prior favours
+ramps and plateaus, which is right for slow set-point changes and damps oscillations: on
+recordings with Mayer waves and respiratory sinus arrhythmia most of the OCP's error is in
+the respiratory band (``python -m comparisons.wiener_reference``). The Wiener inverse of the
+linearised model (:mod:`baroreflex.wiener_inverse`), whose set-point spectrum is estimated
+from the same heart rate, keeps those bands; it is worse below them, where slow bumps take
+the model far from its operating point. So m is that filter's estimate above
+``cutoff_hz``,
+
+    m = F^-1[ g(f) F[Wiener(H)] ],    g(f) = (1 + tanh((f - f_c) / (f_c / 4))) / 2,
+
+(on the evenly extended series, zero phase), and the OCP, solving the nonlinear problem with
+its hard constraints, keeps the filter's oscillations where its data term has no reason to
+move away from them and its own tv2 solution below f_c. The correction P_sp - m is smoother
+than P_sp itself, so lambda is multiplied by ``lam_factor``.
+
+The Wiener filter assumes white noise. Heart rate held over each beat has correlated error,
+which the filter passes as set-point power (seed 580 ``beats``: error RMS 0.7 mmHg above
+0.5 Hz against the OCP's 0.01), so ``kind = "auto"`` uses m only where the noise's colour
+(:func:`baroreflex.noise.residual_lag1`) says it is white, and where the recording's mean
+heart rate is an equilibrium of the parameters (else the linearisation describes nothing).
+Constants chosen on seeds 530 and 560 (fast, slow, noisy) and checked on others
+(``comparisons/bench_scenarios.py``); see the README's scenario tables.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from baroreflex.noise import residual_lag1
+from baroreflex.parameters import Parameters
+from baroreflex.wiener_inverse import SETPOINT_RANGE, deconvolve, linearise, operating_setpoint
+
+KINDS = ("auto", "wiener", "none")
+
+
+@dataclass(frozen=True)
+class PriorMean:
+    """Where the OCP's regulariser is centred.
+
+    Attributes:
+        kind: "auto" (the Wiener band where the noise is white, else none), "wiener"
+            (always), "none" (m = 0: R(P_sp), the paper's problem).
+        cutoff_hz: f_c [Hz], where the mean hands over from the OCP's own prior to the filter.
+        lam_factor: lambda's factor when a mean is used (and lambda is chosen from the data).
+        smoothing_hz, oversubtract: the Wiener filter's spectral estimate
+            (:class:`baroreflex.wiener_inverse.WienerConfig`).
+    """
+
+    kind: str = "auto"
+    cutoff_hz: float = 0.1
+    lam_factor: float = 2.0
+    smoothing_hz: float = 0.05
+    oversubtract: float = 1.5
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise ValueError(f"prior kind must be one of {KINDS}, got {self.kind!r}")
+        if not (self.cutoff_hz > 0 and self.lam_factor > 0 and self.smoothing_hz > 0
+                and self.oversubtract >= 0):
+            raise ValueError("need cutoff_hz, lam_factor, smoothing_hz > 0, oversubtract >= 0")
+
+
+def high_band(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
+    """The part of ``x`` (sampled every ``dt`` [s]) above ``cutoff_hz``: zero-phase, on the
+    evenly extended series, with a tanh transition a quarter of the cut-off wide; its mean
+    is zero."""
+    x = np.asarray(x, float)
+    x = x - x.mean()  # the gain at 0 Hz is small, not zero
+    N = x.size
+    f = np.fft.rfftfreq(2 * N, dt)
+    gain = 0.5 * (1.0 + np.tanh((f - cutoff_hz) / (0.25 * cutoff_hz)))
+    return np.fft.irfft(np.fft.rfft(np.r_[x, x[::-1]]) * gain, 2 * N)[:N]
+
+
+def prior_mean(t, H_bpm, H_measured_bpm, sigma_bpm: float, params: Parameters,
+               config: PriorMean) -> tuple[np.ndarray | None, dict]:
+    """(m [mmHg] on the grid ``t`` or None for m = 0, record for the estimate's JSON).
+
+    ``H_bpm`` is the despiked heart rate the OCP fits, ``H_measured_bpm`` the same before
+    despiking (its residual's colour decides "auto")."""
+    dt = float(t[1] - t[0])
+    colour = residual_lag1(H_measured_bpm, dt)
+    record = {"kind": "none", "noise_colour": colour}
+    if config.kind == "none":
+        return None, record | {"reason": "kind none"}
+    if config.kind == "auto" and colour > 0:
+        return None, record | {"reason": "noise held over beats (residual lag-1 > 0)"}
+    Psp0 = operating_setpoint(H_bpm, params, clip=True)
+    if config.kind == "auto" and Psp0 in SETPOINT_RANGE:
+        return None, record | {"reason": "mean heart rate is no equilibrium of the parameters"}
+    lin = linearise(Psp0, params)
+    filtered = deconvolve(t, H_bpm, sigma_bpm, lin, smoothing_hz=config.smoothing_hz,
+                          oversubtract=config.oversubtract)["Psp"]
+    m = high_band(filtered, dt, config.cutoff_hz)
+    return m, record | {"kind": "wiener", "cutoff_hz": config.cutoff_hz,
+                        "operating_setpoint_mmHg": Psp0,
+                        "rms_mmHg": float(np.sqrt(np.mean(m**2)))}

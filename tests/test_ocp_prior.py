@@ -1,0 +1,103 @@
+"""The OCP's prior mean: the band split, when a mean is used, and that the NLP's regulariser
+acts on P_sp - m."""
+
+import numpy as np
+import pytest
+
+from baroreflex.config import override
+from baroreflex.synthetic import scenario
+from inverse_ocp.prior import PriorMean, high_band, prior_mean
+from inverse_ocp.problem import OCPConfig, OCPProblem, SolverOptions, TranscriptionConfig, Weighting
+from inverse_ocp.solve import estimate
+from inverse_ocp.transcription import Transcription
+
+
+def test_high_band_keeps_the_band_above_the_cutoff_and_removes_the_one_below():
+    dt = 0.2
+    t = np.arange(0.0, 600.0, dt)
+    slow, fast = 3.0 * np.sin(2 * np.pi * 0.02 * t), np.sin(2 * np.pi * 0.3 * t + 0.4)
+    out = high_band(80.0 + slow + fast, dt, 0.1)
+    inner = slice(250, -250)  # 50 s from each end
+    np.testing.assert_allclose(out[inner], fast[inner], atol=0.02)
+
+
+def test_high_band_of_a_constant_is_zero():
+    np.testing.assert_allclose(high_band(np.full(500, 95.0), 0.2, 0.1), 0.0, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def white_and_held():
+    white = next(iter(scenario("fast", duration_s=240.0).recordings(1, 3)))
+    held = next(iter(scenario("beats", duration_s=240.0).recordings(1, 3)))
+    return white, held
+
+
+def _mean_of(rec, params, kind="auto"):
+    return prior_mean(rec.t, rec.H, rec.H, 1.0, params, PriorMean(kind=kind))
+
+
+def test_auto_uses_the_filter_on_white_noise_only(white_and_held, params):
+    white, held = white_and_held
+    m, info = _mean_of(white, params)
+    assert m is not None and m.shape == white.t.shape and info["kind"] == "wiener"
+    assert info["noise_colour"] < 0 < info["rms_mmHg"]
+    m_held, info_held = _mean_of(held, params)
+    assert m_held is None and info_held["kind"] == "none" and info_held["noise_colour"] > 0
+    assert "beats" in info_held["reason"]
+    assert _mean_of(held, params, "wiener")[0] is not None  # forced
+    assert _mean_of(white, params, "none")[0] is None
+
+
+def test_the_mean_is_a_deterministic_function_of_the_data(white_and_held, params):
+    white, _ = white_and_held
+    a, b = _mean_of(white, params)[0], _mean_of(white, params)[0]
+    assert np.array_equal(a, b)
+
+
+def test_a_mean_follows_the_recordings_oscillations(white_and_held, params):
+    """The filter's band above 0.1 Hz correlates with the true set-point's band."""
+    white, _ = white_and_held
+    m, _ = _mean_of(white, params)
+    truth = high_band(white.Psp, float(white.t[1] - white.t[0]), 0.1)
+    inner = slice(100, -100)
+    assert np.corrcoef(m[inner], truth[inner])[0, 1] > 0.8
+
+
+def test_the_regulariser_vanishes_where_P_sp_equals_the_mean(params):
+    """R(P_sp - m) at a decision vector whose P_sp is m: only the slacks' starting floor."""
+    N, dt, lam = 40, 0.2, 0.3
+    nlp = Transcription(N, OCPProblem(), TranscriptionConfig(), SolverOptions(), params)
+    t = np.arange(N) * dt
+    Psp = 95.0 + 4.0 * np.sin(2 * np.pi * 0.3 * t)
+    P, H = Psp + 2.0, np.full(N, 70.0)
+    par_with = nlp.parameters(H, np.ones(N), 1.0, lam, dt, mean=Psp)
+    x = nlp.initial_guess(H, P, Psp, dt, mean=Psp)
+    J_reg = float(nlp.expressions(x, par_with)[7])
+    floor = lam * 100.0 * 2e-6 * (N - 2)  # the slacks start at |step| + 1e-6 each
+    assert J_reg == pytest.approx(floor, rel=1e-6)
+    # without the mean the same P_sp pays its slope changes: lam * sum |d2 P_sp| / dt
+    x0 = nlp.initial_guess(H, P, Psp, dt)
+    J_plain = float(nlp.expressions(x0, nlp.parameters(H, np.ones(N), 1.0, lam, dt))[7])
+    expected = lam * np.abs(np.diff(Psp, 2)).sum() / dt + floor
+    assert J_plain == pytest.approx(expected, rel=1e-6)
+
+
+def test_estimate_records_the_prior_and_scales_lambda(white_and_held, params):
+    white, held = white_and_held
+    cfg = override(OCPConfig(), level=0.0)
+    on = estimate(white, params, cfg)
+    off = estimate(white, params, override(cfg, kind="none"))
+    assert on.ok and off.ok
+    assert on.extra["prior_mean"]["kind"] == "wiener"
+    assert off.extra["prior_mean"]["kind"] == "none"
+    assert on.extra["lam"] == pytest.approx(2.0 * off.extra["lam"])
+    fixed = estimate(white, params, override(cfg, lam=0.2))
+    assert fixed.extra["lam"] == 0.2  # a lambda the user gives is used as given
+    assert estimate(held, params, cfg).extra["prior_mean"]["kind"] == "none"
+
+
+def test_prior_settings_are_checked():
+    with pytest.raises(ValueError, match="prior kind"):
+        PriorMean(kind="gaussian")
+    with pytest.raises(ValueError):
+        Weighting(prior=PriorMean(cutoff_hz=0.0))
