@@ -43,7 +43,8 @@ def test_chosen_values_are_recorded_and_config_fixes_them():
     assert est2.extra["smoothing"] == {"savgol_window_s": 7.0, "window_chosen_from_data": False}
     o = ocp(slow)
     assert o.extra["lam_chosen_from_data"] and o.extra["smoothing"] == sm
-    assert o.extra["lam"] == OCPConfig().weighting.lambda_for(sm["savgol_window_s"])
+    with_mean = o.extra["prior_mean"]["kind"] == "wiener"
+    assert o.extra["lam"] == OCPConfig().weighting.lambda_for(sm["savgol_window_s"], with_mean)
     o2 = ocp(slow)
     assert o2.extra["lam"] == o.extra["lam"]
     np.testing.assert_array_equal(o2.Psp, o.Psp)
