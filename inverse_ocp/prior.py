@@ -22,7 +22,8 @@ which the filter passes as set-point power (seed 580 ``beats``: error RMS 0.7 mm
 0.5 Hz against the OCP's 0.01), so ``kind = "auto"`` uses m only where the noise's colour
 (:func:`baroreflex.noise.residual_lag1`) says it is white, and where the recording's mean
 heart rate is an equilibrium of the parameters (else the linearisation describes nothing).
-Constants chosen on seeds 530 and 560 (fast, slow, noisy) and checked on others
+Constants chosen on seeds 530 and 560 (fast, slow, noisy; the over-subtraction also on 120 s
+and 240 s fast recordings of seeds 700/710) and checked on others
 (``comparisons/bench_scenarios.py``); see the README's scenario tables.
 """
 
@@ -49,14 +50,21 @@ class PriorMean:
         cutoff_hz: f_c [Hz], where the mean hands over from the OCP's own prior to the filter.
         lam_factor: lambda's factor when a mean is used (and lambda is chosen from the data).
         smoothing_hz, oversubtract: the Wiener filter's spectral estimate
-            (:class:`baroreflex.wiener_inverse.WienerConfig`).
+            (:class:`baroreflex.wiener_inverse.WienerConfig`). The noise power is subtracted
+            3 x here (the ``wiener`` method: 1.5 x): a bin of noise passed into m costs the
+            OCP more than a bin of signal withheld, which its own fit recovers, and on short
+            recordings the spectral average has few bins and more scatter (fast, 120 s,
+            seeds 720/730: P_sp SMAPE 0.0073 at 1.5 x, 0.0057 at 3 x, 0.0065 without a mean;
+            600 s recordings 0-2 % better). The price is at high noise, where fewer bins clear
+            the threshold: fast at 3 bpm (seeds 700/710) 0.0157 at 3 x, 0.0144 at 1.5 x,
+            0.0169 without a mean.
     """
 
     kind: str = "auto"
     cutoff_hz: float = 0.1
     lam_factor: float = 2.0
     smoothing_hz: float = 0.05
-    oversubtract: float = 1.5
+    oversubtract: float = 3.0
 
     def __post_init__(self):
         if self.kind not in KINDS:
