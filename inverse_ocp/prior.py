@@ -14,8 +14,13 @@ the model far from its operating point. So m is that filter's estimate above
 
 (on the evenly extended series, zero phase), and the OCP, solving the nonlinear problem with
 its hard constraints, keeps the filter's oscillations where its data term has no reason to
-move away from them and its own tv2 solution below f_c. The correction P_sp - m is smoother
-than P_sp itself, so lambda is multiplied by ``lam_factor``.
+move away from them and its own tv2 solution below f_c. lambda is the OCP's own rule times
+``lam_factor`` (1.5). Measured on seeds 600-620 (fast, slow, noisy, mismatch; 12 recordings
+each) and on the 14 white-noise recordings of the mixed class of seeds 500-630: a factor 2
+helped slow, noisy and mismatch by about 5 % but cost up to 24 % on one fast mixed recording
+at 1.8 bpm; 1 kept those classes where they were without a mean and was never worse on a
+mixed recording; 1.5 is within 1.5 % of 2 on the classes and at most 1.09 x no mean on a
+mixed recording (class mean 0.0089 against 0.0092 without a mean).
 
 The Wiener filter assumes white noise. Heart rate held over each beat has correlated error,
 which the filter passes as set-point power (seed 580 ``beats``: error RMS 0.7 mmHg above
@@ -62,7 +67,7 @@ class PriorMean:
 
     kind: str = "auto"
     cutoff_hz: float = 0.1
-    lam_factor: float = 2.0
+    lam_factor: float = 1.5
     smoothing_hz: float = 0.05
     oversubtract: float = 3.0
 

@@ -90,7 +90,10 @@ def test_estimate_records_the_prior_and_scales_lambda(white_and_held, params):
     assert on.ok and off.ok
     assert on.extra["prior_mean"]["kind"] == "wiener"
     assert off.extra["prior_mean"]["kind"] == "none"
-    assert on.extra["lam"] == pytest.approx(2.0 * off.extra["lam"])
+    factor = OCPConfig().weighting.prior.lam_factor
+    assert on.extra["lam"] == pytest.approx(factor * off.extra["lam"])
+    doubled = estimate(white, params, override(cfg, lam_factor=2.0))
+    assert doubled.extra["lam"] == pytest.approx(2.0 * off.extra["lam"])
     fixed = estimate(white, params, override(cfg, lam=0.2))
     assert fixed.extra["lam"] == 0.2  # a lambda the user gives is used as given
     assert estimate(held, params, cfg).extra["prior_mean"]["kind"] == "none"
