@@ -99,15 +99,15 @@ def choose_window_s(H_bpm: np.ndarray, dt: float, choice: WindowChoice | None = 
     """
     c = choice or WindowChoice()
     H = np.asarray(H_bpm, float)
-    grid, colour = c.grid_s, {}
+    grid, colour_record = c.grid_s, {}
     if c.beat_held_min_s is not None:
-        from baroreflex.noise import residual_lag1
+        from baroreflex.noise import held_over_beats, residual_lag1
 
-        color = residual_lag1(H, dt)
+        colour = residual_lag1(H, dt)
         longer = tuple(g for g in grid if g >= c.beat_held_min_s)
-        if color > 0 and longer:
+        if held_over_beats(colour) and longer:
             grid = longer
-        colour = {"noise_color": color, "candidates_from_s": float(min(grid))}
+        colour_record = {"noise_color": colour, "candidates_from_s": float(min(grid))}
     if despike and H.size > 25:
         H, _ = hampel(H, odd_window(4.0, dt, 3), 3.0, 5.0)
     scores = gcv_curve(H, dt, grid, c.step_s)
@@ -117,7 +117,7 @@ def choose_window_s(H_bpm: np.ndarray, dt: float, choice: WindowChoice | None = 
     w = float(np.clip(w_gcv * c.factor, min(grid), max(grid)))
     return w, {"savgol_window_s": w, "gcv_window_s": w_gcv,
                "gcv_scores": {f"{g:g}": (float(s) if np.isfinite(s) else None)
-                              for g, s in zip(grid, scores, strict=True)}, **colour}
+                              for g, s in zip(grid, scores, strict=True)}, **colour_record}
 
 
 def lambda_from_window(window_s: float, lam_ref: float, w_ref_s: float,

@@ -64,3 +64,10 @@ def residual_lag1(H_bpm: np.ndarray, dt: float, window_s: float = WINDOW_S) -> f
     r = r - r.mean()
     denom = float(np.dot(r, r))
     return float(np.dot(r[:-1], r[1:]) / denom) if denom > 0 else 0.0
+
+
+def held_over_beats(colour: float) -> bool:
+    """Whether a :func:`residual_lag1` value says the heart rate's error is held over beats
+    (positive) rather than white (negative): the one threshold every colour-driven choice
+    uses."""
+    return colour > 0

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from baroreflex.noise import residual_lag1
+from baroreflex.noise import held_over_beats, residual_lag1
 from baroreflex.parameters import Parameters
 from baroreflex.wiener_inverse import SETPOINT_RANGE, deconvolve, linearise, operating_setpoint
 
@@ -99,10 +99,10 @@ def prior_mean(t, H_bpm, H_measured_bpm, sigma_bpm: float, params: Parameters,
     despiking (its residual's colour decides "auto")."""
     dt = float(t[1] - t[0])
     colour = residual_lag1(H_measured_bpm, dt)
-    record = {"kind": "none", "noise_colour": colour}
+    record = {"kind": "none", "noise_color": colour}
     if config.kind == "none":
         return None, record | {"reason": "kind none"}
-    if config.kind == "auto" and colour > 0:
+    if config.kind == "auto" and held_over_beats(colour):
         return None, record | {"reason": "noise held over beats (residual lag-1 > 0)"}
     Psp0 = operating_setpoint(H_bpm, params, clip=True)
     if config.kind == "auto" and Psp0 in SETPOINT_RANGE:

@@ -232,13 +232,9 @@ class Transcription:
         x0[slice(*L.blocks["p"])] = P / SCALE_P
         q_nodes = (P - Psp) / SCALE_P
         if self.radau:
-            d = self.scheme.degree
-            tau, _ = radau_matrices(d)
-            t_nodes = np.arange(self.N, dtype=float)
-            t_coll = (t_nodes[:-1, None] + tau[None, :]).ravel()
-            x0[slice(*L.blocks["q"])] = np.interp(t_coll, t_nodes, q_nodes)
-            x0[slice(*L.blocks["hc"])] = np.interp(t_coll, t_nodes, H_bpm) / SCALE_H
-            x0[slice(*L.blocks["pc"])] = np.interp(t_coll, t_nodes, P) / SCALE_P
+            x0[slice(*L.blocks["q"])] = self._to_collocation_points(q_nodes)
+            x0[slice(*L.blocks["hc"])] = self._to_collocation_points(H_bpm) / SCALE_H
+            x0[slice(*L.blocks["pc"])] = self._to_collocation_points(P) / SCALE_P
         else:
             x0[slice(*L.blocks["q"])] = q_nodes
         if "z_up" in L.blocks:
@@ -264,16 +260,18 @@ class Transcription:
         P = (x[slice(*L.blocks["pc"])] if self.radau else x[slice(*L.blocks["p"])]) * SCALE_P
         return P - x[slice(*L.blocks["q"])] * SCALE_P
 
+    def _to_collocation_points(self, node_values) -> np.ndarray:
+        """Node values interpolated linearly to the Radau collocation points."""
+        tau, _ = radau_matrices(self.scheme.degree)
+        t_nodes = np.arange(self.N, dtype=float)
+        return np.interp((t_nodes[:-1, None] + tau[None, :]).ravel(), t_nodes, node_values)
+
     def mean_at_collocation_points(self, mean_nodes) -> np.ndarray:
         """The prior mean [mmHg] at the collocation points from its node values (None: 0)."""
         if mean_nodes is None:
             return np.zeros(self.n_coll)
         mean_nodes = np.asarray(mean_nodes, float)
-        if not self.radau:
-            return mean_nodes
-        tau, _ = radau_matrices(self.scheme.degree)
-        t_nodes = np.arange(self.N, dtype=float)
-        return np.interp((t_nodes[:-1, None] + tau[None, :]).ravel(), t_nodes, mean_nodes)
+        return self._to_collocation_points(mean_nodes) if self.radau else mean_nodes
 
     def parameters(self, H_m_bpm, weights, sigma_bpm, lam, dt, mean=None) -> np.ndarray:
         """The NLP's parameter vector; ``mean`` is the prior mean of P_sp at the nodes."""
@@ -299,7 +297,7 @@ class Transcription:
             "H_bpm": SCALE_H * x[slice(*self.layout.blocks["h"])],
             "P": SCALE_P * x[slice(*self.layout.blocks["p"])],
             "coll": {"P": P, "Psp": Psp, "s": s, "Y": Y, "D": D},
-            "mean": np.zeros(self.N) if mean is None else np.asarray(mean, float),
+            "mean": None if mean is None else np.asarray(mean, float),  # None: m = 0
         }
         out.update(self.at_nodes(out["coll"]))
         return out

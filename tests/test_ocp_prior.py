@@ -40,9 +40,9 @@ def test_auto_uses_the_filter_on_white_noise_only(white_and_held, params):
     white, held = white_and_held
     m, info = _mean_of(white, params)
     assert m is not None and m.shape == white.t.shape and info["kind"] == "wiener"
-    assert info["noise_colour"] < 0 < info["rms_mmHg"]
+    assert info["noise_color"] < 0 < info["rms_mmHg"]
     m_held, info_held = _mean_of(held, params)
-    assert m_held is None and info_held["kind"] == "none" and info_held["noise_colour"] > 0
+    assert m_held is None and info_held["kind"] == "none" and info_held["noise_color"] > 0
     assert "beats" in info_held["reason"]
     assert _mean_of(held, params, "wiener")[0] is not None  # forced
     assert _mean_of(white, params, "none")[0] is None
