@@ -118,12 +118,28 @@ def band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
     return np.convolve(x, np.ones(k) / k, mode="same") if k > 1 else x
 
 
+def spectrum_estimate(power, df: float, S_n: float, *, smoothing_hz: float,
+                      oversubtract: float, resolution_hz: float | None = None) -> np.ndarray:
+    """The signal's share of the ``power`` spectrum (bins ``df`` [Hz] apart) over white noise
+    of ``S_n`` per bin: the average over ``smoothing_hz`` less ``oversubtract`` S_n, floored
+    at 0; with ``resolution_hz``, the average over that finer width where the coarse one is
+    above zero (a gate against the scatter of a fine average over noise-only bins)."""
+    coarse = np.maximum(band_average(power, df, smoothing_hz) - oversubtract * S_n, 0.0)
+    if resolution_hz is None:
+        return coarse
+    fine = np.maximum(band_average(power, df, resolution_hz) - oversubtract * S_n, 0.0)
+    return np.where(coarse > 0, fine, 0.0)
+
+
 def deconvolve(t, H_bpm, sigma_bpm: float, lin: LinearModel, S_x=None, *,
-               smoothing_hz: float = 0.05, oversubtract: float = 1.5) -> dict:
+               smoothing_hz: float = 0.05, oversubtract: float = 1.5,
+               resolution_hz: float | None = None) -> dict:
     """Wiener deconvolution of heart rate ``H_bpm`` [bpm] on the uniform grid ``t`` [s].
 
     ``S_x`` is the set-point's power per bin of the evenly extended series' FFT (length
-    2 N); None estimates it from the data. Returns Psp, P [mmHg] and the fitted H [bpm].
+    2 N); None estimates it from the data. ``resolution_hz`` (finer than ``smoothing_hz``)
+    estimates it at that resolution where the ``smoothing_hz`` estimate is above zero and
+    sets it to zero elsewhere. Returns Psp, P [mmHg] and the fitted H [bpm].
     """
     H = np.asarray(H_bpm, float)
     N, dt = H.size, float(t[1] - t[0])
@@ -132,8 +148,9 @@ def deconvolve(t, H_bpm, sigma_bpm: float, lin: LinearModel, S_x=None, *,
     Y = np.fft.rfft(np.r_[H, H[::-1]] - lin.H0_bpm)
     S_n = sigma_bpm**2 * 2 * N  # white noise of variance sigma^2, per bin of this FFT
     if S_x is None:
-        S_x = np.maximum(band_average(np.abs(Y) ** 2, f[1], smoothing_hz)
-                         - oversubtract * S_n, 0.0) / np.abs(G_H) ** 2
+        S_x = spectrum_estimate(np.abs(Y) ** 2, f[1], S_n, smoothing_hz=smoothing_hz,
+                                oversubtract=oversubtract,
+                                resolution_hz=resolution_hz) / np.abs(G_H) ** 2
     X = np.conj(G_H) * S_x / (np.abs(G_H) ** 2 * S_x + S_n) * Y
 
     def back(Z):

@@ -54,22 +54,37 @@ class PriorMean:
             (always), "none" (m = 0: R(P_sp), the paper's problem).
         cutoff_hz: f_c [Hz], where the mean hands over from the OCP's own prior to the filter.
         lam_factor: lambda's factor when a mean is used (and lambda is chosen from the data).
-        smoothing_hz, oversubtract: the Wiener filter's spectral estimate
-            (:class:`baroreflex.wiener_inverse.WienerConfig`). The noise power is subtracted
+        smoothing_hz, resolution_hz: the Wiener filter's spectral estimate
+            (:func:`baroreflex.wiener_inverse.spectrum_estimate`): the heart rate's power is
+            averaged over ``resolution_hz`` (0.01 Hz) where its average over
+            ``smoothing_hz`` (0.1 Hz, the gate) clears the noise, and is zero elsewhere.
+            Set-point oscillations are narrow-band (the Mayer and respiratory rhythms hold
+            their frequency for minutes), and a fine average lets the filter pass their
+            peaks and withhold the noise between them; the coarse gate keeps the scatter of
+            fine averages over noise-only bins out (the ``wiener`` filter ungated at 0.01 Hz
+            passed 0.1 mmHg RMS above 0.5 Hz, fast seeds 600/640). Measured on fast, seeds
+            600-620 (12 recordings): P_sp SMAPE 0.00505 against 0.00526 with one 0.05 Hz
+            average, 0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at
+            0.01 Hz); slow, noisy and mismatch within 0.5 %; 120 s fast recordings
+            (seeds 720/730) 0.00567 against 0.00563, fast at 3 bpm (700/710) 0.01552
+            against 0.01559. None uses the ``smoothing_hz`` average alone.
+        oversubtract: noise power subtracted from the averaged spectrum, in units of the
+            noise's power per bin. The noise power is subtracted
             3 x here (the ``wiener`` method: 1.5 x): a bin of noise passed into m costs the
             OCP more than a bin of signal withheld, which its own fit recovers, and on short
             recordings the spectral average has few bins and more scatter (fast, 120 s,
             seeds 720/730: P_sp SMAPE 0.0073 at 1.5 x, 0.0057 at 3 x, 0.0065 without a mean;
             600 s recordings 0-2 % better). The price is at high noise, where fewer bins clear
             the threshold: fast at 3 bpm (seeds 700/710) 0.0157 at 3 x, 0.0144 at 1.5 x,
-            0.0169 without a mean.
+            0.0169 without a mean (measured with one 0.05 Hz average).
     """
 
     kind: str = "auto"
     cutoff_hz: float = 0.1
     lam_factor: float = 1.5
-    smoothing_hz: float = 0.05
+    smoothing_hz: float = 0.1
     oversubtract: float = 3.0
+    resolution_hz: float | None = 0.01
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -77,6 +92,8 @@ class PriorMean:
         if not (self.cutoff_hz > 0 and self.lam_factor > 0 and self.smoothing_hz > 0
                 and self.oversubtract >= 0):
             raise ValueError("need cutoff_hz, lam_factor, smoothing_hz > 0, oversubtract >= 0")
+        if self.resolution_hz is not None and not 0 < self.resolution_hz <= self.smoothing_hz:
+            raise ValueError("need 0 < resolution_hz <= smoothing_hz (or None)")
 
 
 def high_band(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
@@ -109,7 +126,8 @@ def prior_mean(t, H_bpm, H_measured_bpm, sigma_bpm: float, params: Parameters,
         return None, record | {"reason": "mean heart rate is no equilibrium of the parameters"}
     lin = linearise(Psp0, params)
     filtered = deconvolve(t, H_bpm, sigma_bpm, lin, smoothing_hz=config.smoothing_hz,
-                          oversubtract=config.oversubtract)["Psp"]
+                          oversubtract=config.oversubtract,
+                          resolution_hz=config.resolution_hz)["Psp"]
     m = high_band(filtered, dt, config.cutoff_hz)
     return m, record | {"kind": "wiener", "cutoff_hz": config.cutoff_hz,
                         "operating_setpoint_mmHg": Psp0,

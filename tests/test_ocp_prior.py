@@ -104,3 +104,5 @@ def test_prior_settings_are_checked():
         PriorMean(kind="gaussian")
     with pytest.raises(ValueError):
         Weighting(prior=PriorMean(cutoff_hz=0.0))
+    with pytest.raises(ValueError, match="resolution_hz"):
+        PriorMean(resolution_hz=0.2, smoothing_hz=0.1)

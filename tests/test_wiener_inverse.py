@@ -7,7 +7,7 @@ from baroreflex.model import equilibrium, rates
 from baroreflex.parameters import Parameters
 from baroreflex.simulate import simulate
 from baroreflex.units import hz_to_bpm
-from baroreflex.wiener_inverse import linearise, operating_setpoint
+from baroreflex.wiener_inverse import band_average, linearise, operating_setpoint, spectrum_estimate
 from comparisons.wiener_reference import wiener_setpoint
 
 P = Parameters()
@@ -105,3 +105,25 @@ def test_method_recovers_p_and_psp_of_a_small_oscillation(params):
     assert np.max(np.abs(est.Psp[inner] - traj.Psp[inner])) < 0.06
     assert np.max(np.abs(est.P[inner] - traj.P[inner])) < 0.06 * np.ptp(traj.P[inner])
     assert np.max(np.abs(est.H[inner] - hz_to_bpm(traj.H[inner]))) < 0.05
+
+
+def test_fine_spectrum_is_gated_by_the_coarse_one_and_resolves_a_line():
+    rng = np.random.default_rng(3)
+    N, dt = 6000, 0.2
+    t = np.arange(N) * dt
+    x = 3.0 * np.sin(2 * np.pi * 0.25 * t) + rng.normal(0.0, 1.0, N)
+    power = np.abs(np.fft.rfft(x)) ** 2
+    df = 1.0 / (N * dt)
+    S_n = float(N)  # unit-variance white noise, per bin of this FFT
+    kw = dict(smoothing_hz=0.1, oversubtract=1.5)
+    coarse = spectrum_estimate(power, df, S_n, **kw)
+    fine = spectrum_estimate(power, df, S_n, resolution_hz=0.01, **kw)
+    # zero wherever the coarse average does not clear the noise, however the fine one scatters
+    assert np.all(fine[coarse == 0] == 0)
+    fine_alone = np.maximum(band_average(power, df, 0.01) - 1.5 * S_n, 0.0)
+    assert np.array_equal(fine[coarse > 0], fine_alone[coarse > 0])
+    # the line's power is concentrated: the fine peak is near 0.1 / 0.01 times the coarse one
+    line = np.argmin(np.abs(np.fft.rfftfreq(N, dt) - 0.25))
+    assert fine[line] > 7 * coarse[line]
+    # and the estimate keeps the line's total power within 10 %
+    assert fine.sum() == pytest.approx(coarse.sum(), rel=0.1)
