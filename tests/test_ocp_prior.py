@@ -63,6 +63,20 @@ def test_a_mean_follows_the_recordings_oscillations(white_and_held, params):
     assert np.corrcoef(m[inner], truth[inner])[0, 1] > 0.8
 
 
+def test_the_fine_spectrum_brings_the_mean_closer_to_the_true_band(white_and_held, params):
+    """Averaging the spectrum over 0.01 Hz (gated by 0.1 Hz) resolves the narrow-band
+    oscillations that one 0.05 Hz average spreads over the noise between them."""
+    white, _ = white_and_held
+    truth = high_band(white.Psp, float(white.t[1] - white.t[0]), 0.1)
+    inner = slice(100, -100)
+
+    def error(config):
+        m, _ = prior_mean(white.t, white.H, white.H, 1.0, params, config)
+        return np.sqrt(np.mean((m - truth)[inner] ** 2))
+
+    assert error(PriorMean()) < 0.97 * error(PriorMean(resolution_hz=None, smoothing_hz=0.05))
+
+
 def test_the_regulariser_vanishes_where_P_sp_equals_the_mean(params):
     """R(P_sp - m) at a decision vector whose P_sp is m: only the slacks' starting floor."""
     N, dt, lam = 40, 0.2, 0.3
