@@ -68,6 +68,12 @@ class PriorMean:
             0.01 Hz); slow, noisy and mismatch within 0.5 %; 120 s fast recordings
             (seeds 720/730) 0.00567 against 0.00563, fast at 3 bpm (700/710) 0.01552
             against 0.01559. None uses the ``smoothing_hz`` average alone.
+        resolution_periods: the fine average spans at least this many of the recording's
+            own frequency bins 1 / T (T its duration [s]): on short recordings 0.01 Hz is
+            one or two bins, whose scatter the gate does not remove (fast, seeds 720-750,
+            16 recordings: 60 s 0.00570 at 3 / T = 0.05 Hz against 0.00582 at 0.01 Hz and
+            0.00574 with one 0.05 Hz average; 120 s 0.00537 at 0.025 Hz against 0.00541
+            and 0.00540). From 300 s on, 0.01 Hz governs.
         oversubtract: noise power subtracted from the averaged spectrum, in units of the
             noise's power per bin. The noise power is subtracted
             3 x here (the ``wiener`` method: 1.5 x): a bin of noise passed into m costs the
@@ -85,6 +91,7 @@ class PriorMean:
     smoothing_hz: float = 0.1
     oversubtract: float = 3.0
     resolution_hz: float | None = 0.01
+    resolution_periods: float = 3.0
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -94,6 +101,15 @@ class PriorMean:
             raise ValueError("need cutoff_hz, lam_factor, smoothing_hz > 0, oversubtract >= 0")
         if self.resolution_hz is not None and not 0 < self.resolution_hz <= self.smoothing_hz:
             raise ValueError("need 0 < resolution_hz <= smoothing_hz (or None)")
+        if not self.resolution_periods >= 0:
+            raise ValueError("need resolution_periods >= 0")
+
+    def resolution_for(self, duration_s: float) -> float | None:
+        """The fine average's width [Hz] on a recording of ``duration_s`` [s] (None: none)."""
+        if self.resolution_hz is None:
+            return None
+        return min(max(self.resolution_hz, self.resolution_periods / duration_s),
+                   self.smoothing_hz)
 
 
 def high_band(x: np.ndarray, dt: float, cutoff_hz: float) -> np.ndarray:
@@ -125,10 +141,11 @@ def prior_mean(t, H_bpm, H_measured_bpm, sigma_bpm: float, params: Parameters,
     if config.kind == "auto" and Psp0 in SETPOINT_RANGE:
         return None, record | {"reason": "mean heart rate is no equilibrium of the parameters"}
     lin = linearise(Psp0, params)
+    resolution = config.resolution_for(len(t) * dt)
     filtered = deconvolve(t, H_bpm, sigma_bpm, lin, smoothing_hz=config.smoothing_hz,
-                          oversubtract=config.oversubtract,
-                          resolution_hz=config.resolution_hz)["Psp"]
+                          oversubtract=config.oversubtract, resolution_hz=resolution)["Psp"]
     m = high_band(filtered, dt, config.cutoff_hz)
     return m, record | {"kind": "wiener", "cutoff_hz": config.cutoff_hz,
+                        "resolution_hz": resolution,
                         "operating_setpoint_mmHg": Psp0,
                         "rms_mmHg": float(np.sqrt(np.mean(m**2)))}

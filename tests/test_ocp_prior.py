@@ -63,10 +63,11 @@ def test_a_mean_follows_the_recordings_oscillations(white_and_held, params):
     assert np.corrcoef(m[inner], truth[inner])[0, 1] > 0.8
 
 
-def test_the_fine_spectrum_brings_the_mean_closer_to_the_true_band(white_and_held, params):
+def test_the_fine_spectrum_brings_the_mean_closer_to_the_true_band(params):
     """Averaging the spectrum over 0.01 Hz (gated by 0.1 Hz) resolves the narrow-band
-    oscillations that one 0.05 Hz average spreads over the noise between them."""
-    white, _ = white_and_held
+    oscillations that one 0.05 Hz average spreads over the noise between them (600 s: 0.312
+    against 0.364 mmHg RMS here; closer on each of seeds 3-7)."""
+    white = next(iter(scenario("fast").recordings(1, 4)))
     truth = high_band(white.Psp, float(white.t[1] - white.t[0]), 0.1)
     inner = slice(100, -100)
 
@@ -74,7 +75,7 @@ def test_the_fine_spectrum_brings_the_mean_closer_to_the_true_band(white_and_hel
         m, _ = prior_mean(white.t, white.H, white.H, 1.0, params, config)
         return np.sqrt(np.mean((m - truth)[inner] ** 2))
 
-    assert error(PriorMean()) < 0.97 * error(PriorMean(resolution_hz=None, smoothing_hz=0.05))
+    assert error(PriorMean()) < 0.95 * error(PriorMean(resolution_hz=None, smoothing_hz=0.05))
 
 
 def test_the_regulariser_vanishes_where_P_sp_equals_the_mean(params):
@@ -120,3 +121,20 @@ def test_prior_settings_are_checked():
         Weighting(prior=PriorMean(cutoff_hz=0.0))
     with pytest.raises(ValueError, match="resolution_hz"):
         PriorMean(resolution_hz=0.2, smoothing_hz=0.1)
+
+
+def test_the_fine_average_spans_at_least_three_of_the_recordings_bins():
+    prior = PriorMean()
+    assert prior.resolution_for(600.0) == pytest.approx(0.01)
+    assert prior.resolution_for(60.0) == pytest.approx(0.05)  # 3 / 60 s
+    assert prior.resolution_for(20.0) == pytest.approx(0.1)  # never wider than the gate
+    assert PriorMean(resolution_periods=0.0).resolution_for(60.0) == pytest.approx(0.01)
+    assert PriorMean(resolution_hz=None).resolution_for(60.0) is None
+    with pytest.raises(ValueError, match="resolution_periods"):
+        PriorMean(resolution_periods=-1.0)
+
+
+def test_the_record_names_the_resolution_used(white_and_held, params):
+    white, _ = white_and_held
+    _, info = _mean_of(white, params)
+    assert info["resolution_hz"] == pytest.approx(3.0 / 240.0, rel=1e-2)
