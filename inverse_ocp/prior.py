@@ -67,7 +67,8 @@ class PriorMean:
             average, 0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at
             0.01 Hz); slow, noisy and mismatch within 0.5 %; 120 s fast recordings
             (seeds 720/730) 0.00567 against 0.00563, fast at 3 bpm (700/710) 0.01552
-            against 0.01559. None uses the ``smoothing_hz`` average alone.
+            against 0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config
+            file), uses the ``smoothing_hz`` average alone.
         resolution_periods: the fine average spans at least this many of the recording's
             own frequency bins 1 / T (T its duration [s]): on short recordings 0.01 Hz is
             one or two bins, whose scatter the gate does not remove (fast, seeds 720-750,
