@@ -138,3 +138,13 @@ def test_the_record_names_the_resolution_used(white_and_held, params):
     white, _ = white_and_held
     _, info = _mean_of(white, params)
     assert info["resolution_hz"] == pytest.approx(3.0 / 240.0, rel=1e-2)
+
+
+def test_a_fine_average_as_wide_as_the_gate_is_the_single_average(white_and_held, params):
+    white, _ = white_and_held
+    single = _mean_of_config(white, params, PriorMean(resolution_hz=None))
+    assert np.array_equal(_mean_of_config(white, params, PriorMean(resolution_hz=0.1)), single)
+
+
+def _mean_of_config(rec, params, config):
+    return prior_mean(rec.t, rec.H, rec.H, 1.0, params, config)[0]
