@@ -226,7 +226,7 @@ def corrupt(t, H_true_bpm, cfg: SyntheticConfig, rng, with_mask: bool = False
 # (duration, rate, noise, ...) are options, and whose ``recordings(n, seed)`` draws n of them,
 # deterministic per (seed, index). Every recording's true trajectory stays inside the
 # admissible band (s = T_p in ``s_band`` on the truth, which keeps H well inside the reachable
-# band); a draw that leaves it is redrawn from the same generator (at most ``max_draws``).
+# band, and P >= ``P_floor_mmHg``); a draw that leaves it is redrawn from the same generator (at most ``max_draws``).
 
 
 class StackedParameters:
@@ -276,6 +276,10 @@ class Scenario:
             the beat-time jitter [s] (:func:`corrupt`).
         dt_sim_s: simulation step [s] (classical RK4).
         s_band: the truth's s = T_p stays inside this band (A_stab's default eps_sat is 0.01).
+        P_floor_mmHg: the truth's P stays at or above this [mmHg]: the OCP's default boundary
+            condition P >= P_min (60), which a truth below it would violate (a mismatch
+            draw of seed 640 reached 56 mmHg, and its OCP estimate, true parameters given,
+            failed its acceptance check with P_min active). None: no floor.
         max_draws: redraws allowed to stay inside the band.
     """
 
@@ -289,6 +293,7 @@ class Scenario:
     beat_jitter_s: float = 0.0
     dt_sim_s: float = 0.01
     s_band: tuple[float, float] = (0.05, 0.95)
+    P_floor_mmHg: float | None = 60.0
     max_draws: int = 20
 
     def __post_init__(self):
@@ -328,10 +333,12 @@ class Scenario:
         raise RuntimeError(f"{self.name}: no draw inside the band in {self.max_draws} tries")
 
     def _inside_band(self, t, Psp, p, nominal) -> bool:
-        """The truth's s inside ``s_band``, checked on a 0.05 s simulation (cheap)."""
+        """The truth's s inside ``s_band`` and its P above ``P_floor_mmHg``, checked on a
+        0.05 s simulation (cheap)."""
         step = max(1, round(0.05 / self.dt_sim_s))
         traj = simulate(t[::step], Psp[::step], p, x0=_equilibrium(p, Psp[0]))
-        return self._s_ok(traj.P, traj.Psp, p) and self._nominal_ok(traj, nominal)
+        above = self.P_floor_mmHg is None or float(traj.P.min()) >= self.P_floor_mmHg
+        return above and self._s_ok(traj.P, traj.Psp, p) and self._nominal_ok(traj, nominal)
 
     def _nominal_ok(self, traj, nominal: Parameters) -> bool:
         return True

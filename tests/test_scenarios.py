@@ -21,6 +21,7 @@ def test_every_scenario_is_seeded_and_inside_the_band(name):
         p = Parameters(**r.metadata["true_params"])
         s = baroreflex_activation(r.P, r.Psp, p)
         assert 0.05 <= s.min() and s.max() <= 0.95
+        assert r.P.min() >= 60.0 - 0.05  # the floor is checked on a 0.05 s simulation
         assert r.sampling_rate == pytest.approx(5.0) and r.duration == pytest.approx(120.0)
         assert r.name.startswith(name)
 
@@ -66,3 +67,16 @@ def test_unknown_scenario_and_bad_options_are_clear_errors():
         scenario("sloww")
     with pytest.raises(ValueError, match="divides"):
         scenario("fast", fs_hz=3.0)
+
+
+def test_a_truth_below_the_ocps_pressure_floor_is_redrawn():
+    """Seed 640's second mismatch recording was drawn with P down to 56 mmHg, below the OCP's
+    P_min of 60, whose estimate then failed given the true parameters; it is redrawn."""
+    from inverse_ocp.solve import estimate
+
+    floored = list(scenario("mismatch").generate_indices([1], 640))[0]
+    assert floored.P.min() >= 60.0 - 0.05
+    unfloored = list(scenario("mismatch", P_floor_mmHg=None).generate_indices([1], 640))[0]
+    assert unfloored.P.min() < 57.0
+    est = estimate(floored, params=Parameters(**floored.metadata["true_params"]))
+    assert est.ok, est.message
