@@ -226,7 +226,8 @@ def corrupt(t, H_true_bpm, cfg: SyntheticConfig, rng, with_mask: bool = False
 # (duration, rate, noise, ...) are options, and whose ``recordings(n, seed)`` draws n of them,
 # deterministic per (seed, index). Every recording's true trajectory stays inside the
 # admissible band (s = T_p in ``s_band`` on the truth, which keeps H well inside the reachable
-# band, and P >= ``P_floor_mmHg``); a draw that leaves it is redrawn from the same generator (at most ``max_draws``).
+# band, and P >= ``P_floor_mmHg``); a draw that leaves it is redrawn from the same generator
+# (at most ``max_draws``).
 
 
 class StackedParameters:
