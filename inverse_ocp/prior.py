@@ -20,7 +20,10 @@ each) and on the 14 white-noise recordings of the mixed class of seeds 500-630: 
 helped slow, noisy and mismatch by about 5 % but cost up to 24 % on one fast mixed recording
 at 1.8 bpm; 1 kept those classes where they were without a mean and was never worse on a
 mixed recording; 1.5 is within 1.5 % of 2 on the classes and at most 1.09 x no mean on a
-mixed recording (class mean 0.0089 against 0.0092 without a mean).
+mixed recording (class mean 0.0089 against 0.0092 without a mean). Over all 28 white-noise
+mixed recordings of seeds 500-630, with the 0.01 Hz spectrum below: mean 0.00823 at 1.5,
+0.00844 at 2, 0.00867 at 2.5, 0.0088 without a mean; the worst recording 1.22 x its score
+without a mean at 1.5 (1.41 at 2).
 
 The Wiener filter assumes white noise. Heart rate held over each beat has correlated error,
 which the filter passes as set-point power (seed 580 ``beats``: error RMS 0.7 mmHg above
@@ -65,9 +68,8 @@ class PriorMean:
             passed 0.1 mmHg RMS above 0.5 Hz, fast seeds 600/640). Measured on fast, seeds
             600-620 (12 recordings): P_sp SMAPE 0.00505 against 0.00526 with one 0.05 Hz
             average, 0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at
-            0.01 Hz); slow, noisy and mismatch within 0.5 %; 120 s fast recordings
-            (seeds 720/730) 0.00567 against 0.00563, fast at 3 bpm (700/710) 0.01552
-            against 0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config
+            0.01 Hz); slow, noisy and mismatch within 0.5 %; fast at 3 bpm (700/710)
+            0.01552 against 0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config
             file), uses the ``smoothing_hz`` average alone.
         resolution_periods: the fine average spans at least this many of the recording's
             own frequency bins 1 / T (T its duration [s]): on short recordings 0.01 Hz is

@@ -32,8 +32,9 @@ def white_and_held():
     return white, held
 
 
-def _mean_of(rec, params, kind="auto"):
-    return prior_mean(rec.t, rec.H, rec.H, 1.0, params, PriorMean(kind=kind))
+def _mean_of(rec, params, kind="auto", config=None):
+    """(mean, record) of ``rec`` at 1 bpm with ``config`` (default: PriorMean(kind=kind))."""
+    return prior_mean(rec.t, rec.H, rec.H, 1.0, params, config or PriorMean(kind=kind))
 
 
 def test_auto_uses_the_filter_on_white_noise_only(white_and_held, params):
@@ -72,7 +73,7 @@ def test_the_fine_spectrum_brings_the_mean_closer_to_the_true_band(params):
     inner = slice(100, -100)
 
     def error(config):
-        m, _ = prior_mean(white.t, white.H, white.H, 1.0, params, config)
+        m, _ = _mean_of(white, params, config=config)
         return np.sqrt(np.mean((m - truth)[inner] ** 2))
 
     assert error(PriorMean()) < 0.95 * error(PriorMean(resolution_hz=None, smoothing_hz=0.05))
@@ -142,9 +143,5 @@ def test_the_record_names_the_resolution_used(white_and_held, params):
 
 def test_a_fine_average_as_wide_as_the_gate_is_the_single_average(white_and_held, params):
     white, _ = white_and_held
-    single = _mean_of_config(white, params, PriorMean(resolution_hz=None))
-    assert np.array_equal(_mean_of_config(white, params, PriorMean(resolution_hz=0.1)), single)
-
-
-def _mean_of_config(rec, params, config):
-    return prior_mean(rec.t, rec.H, rec.H, 1.0, params, config)[0]
+    single, _ = _mean_of(white, params, config=PriorMean(resolution_hz=None))
+    assert np.array_equal(_mean_of(white, params, config=PriorMean(resolution_hz=0.1))[0], single)
