@@ -12,10 +12,24 @@ filterpy's ``UnscentedKalmanFilter`` (Merwe scaled sigma points) filters forward
 used as measurements (predict only).
 
 The random-walk intensity q_Psp [mmHg^2/s] decides how fast P_sp may move and is chosen per
-recording from the data: the value on ``q_grid`` with the largest marginal likelihood of the
-measurements (the sum of the filter's innovation log-likelihoods), the textbook way to tune a
-Kalman filter without ground truth, times a shrink factor calibrated across scenario classes
-(``UKFConfig.ml_shrink``). ``q_Psp`` fixes it instead.
+recording from the data, by one of two textbook rules (``UKFConfig.q_rule``):
+
+    cross_validation  the q on ``q_grid`` whose smoother, fitted without every
+                      ``cv_every``-th measurement, predicts those held-out heart-rate samples
+                      best (mean squared error; refined by a parabola in log q);
+    likelihood        the q of largest marginal likelihood of the measurements (the sum of
+                      the filter's innovation log-likelihoods), times a shrink factor
+                      calibrated across scenario classes (``ml_shrink``).
+
+"auto" (the default) cross-validates where the noise is white and uses the likelihood where
+the heart rate is held over beats (the noise's colour, :func:`baroreflex.noise.residual_lag1`):
+held-out samples of beat-held heart rate equal their neighbours, so cross-validation reads
+any q as good and picks the largest. Where the noise is white the likelihood's q is off by
+about 2 x in a direction that depends on the class - the random walk is not the set-point's
+law, and the likelihood weighs the innovations' variance as well as their size - while
+cross-validation scores what the smoother is for (seed 900, 4 recordings each, default /
+oracle P_sp SMAPE with the likelihood: slow 1.01, noisy 1.01, fast 1.05, fast at 2.5 bpm
+1.18; ``comparisons/bench_scenarios.py`` for the cross-validated figures). ``q_Psp`` fixes q.
 """
 
 from __future__ import annotations
@@ -40,6 +54,7 @@ from baroreflex.static_inverse import static_invert
 from baroreflex.units import bpm_to_hz
 
 METHOD = "ukf"
+Q_RULES = ("auto", "cross_validation", "likelihood")
 
 
 @dataclass(frozen=True)
@@ -47,9 +62,11 @@ class UKFConfig:
     """Settings of the UKF peer.
 
     Attributes:
-        q_Psp: random-walk intensity of P_sp [mmHg^2/s]; None chooses it per recording:
-            ``ml_shrink`` x the value of largest marginal likelihood over ``q_grid`` (refined
-            by a parabola in log q).
+        q_Psp: random-walk intensity of P_sp [mmHg^2/s]; None chooses it per recording by
+            ``q_rule`` over ``q_grid`` (refined by a parabola in log q).
+        q_rule: "auto" (cross-validation where the noise is white, the likelihood where the
+            heart rate is held over beats), "cross_validation" or "likelihood".
+        cv_every: cross-validation holds out every ``cv_every``-th used measurement.
         ml_shrink: the factor on the maximum-likelihood q_Psp. The likelihood reads error
             that is correlated in time (beat quantisation, model error in the fast bands)
             as set-point motion, so it overestimates q_Psp: across the scenario classes
@@ -68,6 +85,8 @@ class UKFConfig:
     """
 
     q_Psp: float | None = None
+    q_rule: str = "auto"
+    cv_every: int = 5
     q_grid: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0)
     ml_step_s: float = 0.4
     ml_shrink: float = 0.5
@@ -85,6 +104,10 @@ class UKFConfig:
     def __post_init__(self):
         if self.q_Psp is not None and not self.q_Psp > 0:
             raise ValueError("q_Psp must be > 0 (or None to choose it from the data)")
+        if self.q_rule not in Q_RULES:
+            raise ValueError(f"q_rule must be one of {Q_RULES}, got {self.q_rule!r}")
+        if self.cv_every < 2:
+            raise ValueError("cv_every must be >= 2")
         if not self.ml_shrink > 0:
             raise ValueError("ml_shrink must be > 0")
         if not self.q_grid or min(self.q_grid) <= 0:
@@ -161,28 +184,59 @@ def smooth(z, use, dt, sigma, q_Psp, x0, p, cfg) -> tuple[np.ndarray, float]:
     return xs_s, loglik
 
 
-def choose_q_Psp(z, use, dt, sigma, x0, p, cfg) -> tuple[float, dict]:
-    """The q_Psp of largest marginal likelihood: evaluated on ``cfg.q_grid``, then refined by
-    the vertex of the parabola (in log q) through the best grid point and its neighbours.
-    Returns q and the log-likelihood of every grid value."""
+def _best_on_grid(grid, score) -> float:
+    """The q of largest ``score`` on the sorted ``grid``, refined by the vertex of the
+    parabola (in log q) through the best grid point and its neighbours."""
+    values = np.array([score[q] for q in grid])
+    i = int(np.argmax(values))
+    if 0 < i < len(grid) - 1:
+        x = np.log(grid[i - 1:i + 2])
+        a, b, _ = np.polyfit(x, values[i - 1:i + 2], 2)
+        if a < 0:
+            return float(np.exp(np.clip(-b / (2 * a), x[0], x[2])))
+    return float(grid[i])
+
+
+def choose_q_likelihood(z, use, dt, sigma, x0, p, cfg) -> tuple[float, dict]:
+    """The q_Psp of largest marginal likelihood, from measurements ``cfg.ml_step_s`` apart.
+    Returns q (before ``ml_shrink``) and the log-likelihood of every grid value."""
     grid = sorted(cfg.q_grid)
     m = max(1, int(round(cfg.ml_step_s / dt)))
     sub = use & (np.arange(z.size) % m == 0)  # measurements every ml_step_s only
     scores = {q: run_filter(z, sub, dt, sigma, q, x0, p, cfg)[2] for q in grid}
-    ll = np.array([scores[q] for q in grid])
-    i = int(np.argmax(ll))
-    if 0 < i < len(grid) - 1:
-        x = np.log(grid[i - 1:i + 2])
-        a, b, _ = np.polyfit(x, ll[i - 1:i + 2], 2)
-        if a < 0:
-            return float(np.exp(np.clip(-b / (2 * a), x[0], x[2]))), scores
-    return float(grid[i]), scores
+    return _best_on_grid(grid, scores), scores
+
+
+def choose_q_cross_validation(z, use, dt, sigma, x0, p, cfg) -> tuple[float, dict]:
+    """The q_Psp whose smoother, fitted without every ``cfg.cv_every``-th used measurement,
+    predicts those best. Returns q and the held-out mean squared error [bpm^2] of every
+    grid value."""
+    grid = sorted(cfg.q_grid)
+    held = use & (np.cumsum(use) % cfg.cv_every == 0)
+    fit = use & ~held
+    errors = {}
+    for q in grid:
+        xs, _ = smooth(z, fit, dt, sigma, q, x0, p, cfg)
+        errors[q] = float(np.mean((xs[held, 0] - z[held]) ** 2))
+    return _best_on_grid(grid, {q: -e for q, e in errors.items()}), errors
+
+
+def choose_q_Psp(z, use, dt, sigma, x0, p, cfg, rule: str) -> tuple[float, dict]:
+    """q_Psp [mmHg^2/s] by ``rule`` ("cross_validation" or "likelihood", the latter times
+    ``cfg.ml_shrink``) and a record of the choice."""
+    if rule == "cross_validation":
+        q, errors = choose_q_cross_validation(z, use, dt, sigma, x0, p, cfg)
+        return q, {"held_out_mse_by_q": {f"{k:g}": v for k, v in errors.items()}}
+    q_ml, scores = choose_q_likelihood(z, use, dt, sigma, x0, p, cfg)
+    return cfg.ml_shrink * q_ml, {
+        "q_Psp_max_likelihood": q_ml,
+        "log_likelihood_by_q": {f"{k:g}": v for k, v in scores.items()}}
 
 
 def estimate(recording: Recording, params: Parameters | None = None,
              config: UKFConfig | None = None) -> Estimate:
     """Reconstruct H, P and P_sp of ``recording`` with the UKF + RTS smoother."""
-    from baroreflex.noise import estimate_noise_bpm
+    from baroreflex.noise import estimate_noise_bpm, held_over_beats, residual_lag1
 
     p = params or Parameters()
     cfg = config or UKFConfig()
@@ -195,11 +249,15 @@ def estimate(recording: Recording, params: Parameters | None = None,
     head = slice(0, max(1, min(z.size, round(5.0 / dt))))
     st = static_invert(np.array([np.median(z[head]) / 60.0]), p, cfg.margins)
     x0 = (float(np.median(z[head])), float(st["P"][0]), float(st["Psp"][0]))
+    colour = residual_lag1(f.H_measured, dt)
+    rule = None
     if cfg.q_Psp is None:
-        q_ml, scores = choose_q_Psp(z, use, dt, sigma, x0, p, cfg)
-        q = cfg.ml_shrink * q_ml
+        rule = cfg.q_rule
+        if rule == "auto":
+            rule = "likelihood" if held_over_beats(colour) else "cross_validation"
+        q, choice = choose_q_Psp(z, use, dt, sigma, x0, p, cfg, rule)
     else:
-        q, scores = cfg.q_Psp, {}
+        q, choice = cfg.q_Psp, {}
     xs, loglik = smooth(z, use, dt, sigma, q, x0, p, cfg)
     H, P, Psp = xs[:, 0], xs[:, 1], xs[:, 2]
     s = baroreflex_activation(P, Psp, p)
@@ -213,6 +271,5 @@ def estimate(recording: Recording, params: Parameters | None = None,
         flags=np.where(f.despiked, int(FLAG_DESPIKED), 0),
         extra={"noise_bpm": sigma, "noise_estimated": cfg.noise_bpm is None,
                "q_Psp": q, "q_Psp_chosen_from_data": cfg.q_Psp is None,
-               "q_Psp_max_likelihood": q_ml if cfg.q_Psp is None else None,
-               "log_likelihood_by_q": {f"{k:g}": v for k, v in scores.items()},
+               "q_rule": rule, "noise_color": colour, **choice,
                "log_likelihood": loglik, "despiked_samples": int(f.despiked.sum())})

@@ -43,13 +43,55 @@ def test_ukf_tracks_a_slow_recording_and_records_its_choice():
     from comparisons.ukf import estimate as ukf
 
     rec = next(scenario("slow", duration_s=200.0).recordings(1, seed=3))
-    est = ukf(rec, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
+    cfg = UKFConfig(q_grid=(0.25, 1.0, 4.0))
+    est = ukf(rec, config=cfg)
     assert est.ok and est.extra["q_Psp"] > 0 and est.extra["q_Psp_chosen_from_data"]
-    assert est.extra["q_Psp"] == pytest.approx(0.5 * est.extra["q_Psp_max_likelihood"])
+    assert est.extra["noise_color"] < 0 and est.extra["q_rule"] == "cross_validation"
+    errors = {float(k): v for k, v in est.extra["held_out_mse_by_q"].items()}
+    assert sorted(errors) == list(cfg.q_grid)
+    best = min(errors, key=errors.get)  # the refined q lies beside the best grid value
+    assert best / 4.0 <= est.extra["q_Psp"] <= best * 4.0
     assert est.metrics["Psp"]["nrmse"] < 0.5 * est.metrics["Psp"]["constant_nrmse"]
-    again = ukf(rec, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
+    again = ukf(rec, config=cfg)
     assert again.extra["q_Psp"] == est.extra["q_Psp"]
     np.testing.assert_array_equal(again.Psp, est.Psp)
+
+
+def test_ukf_uses_the_shrunk_likelihood_on_beat_held_heart_rate():
+    from comparisons.ukf import UKFConfig
+    from comparisons.ukf import estimate as ukf
+
+    held = next(scenario("beats", duration_s=200.0).recordings(1, seed=3))
+    est = ukf(held, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
+    assert est.extra["noise_color"] > 0 and est.extra["q_rule"] == "likelihood"
+    assert est.extra["q_Psp"] == pytest.approx(0.5 * est.extra["q_Psp_max_likelihood"])
+
+
+@pytest.mark.parametrize("q_true", [0.5, 4.0])
+def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params, q_true):
+    """Where P_sp is the filter's own random walk (intensity q_true [mmHg^2/s]) and the
+    noise white, the cross-validated q is q_true to within a factor 2 (300 s at 5 Hz)."""
+    from baroreflex.simulate import simulate
+    from comparisons.ukf import UKFConfig
+    from comparisons.ukf import estimate as ukf
+
+    rng = np.random.default_rng([1, int(10 * q_true)])
+    t = np.arange(0.0, 300.0 + 1e-9, 0.01)
+    Psp = 95.0 + np.cumsum(rng.normal(0.0, np.sqrt(q_true * 0.01), t.size))
+    traj = simulate(t, Psp, params, keep_every=20)
+    H = 60.0 * traj.H + rng.normal(0.0, 1.0, traj.t.size)
+    est = ukf(Recording(traj.t, H, traj.P, traj.Psp), params,
+              config=UKFConfig(q_rule="cross_validation"))
+    assert q_true / 2 < est.extra["q_Psp"] < 2 * q_true
+
+
+def test_ukf_config_refuses_an_unknown_rule():
+    from comparisons.ukf import UKFConfig
+
+    with pytest.raises(ValueError, match="q_rule"):
+        UKFConfig(q_rule="gcv")
+    with pytest.raises(ValueError, match="cv_every"):
+        UKFConfig(cv_every=1)
 
 
 def test_static_window_candidates_start_at_the_floor():
