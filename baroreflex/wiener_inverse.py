@@ -119,21 +119,30 @@ def band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
 
 
 def spectrum_estimate(power, df: float, S_n: float, *, smoothing_hz: float,
-                      oversubtract: float, resolution_hz: float | None = None) -> np.ndarray:
+                      oversubtract: float, resolution_hz: float | None = None,
+                      gate_sigmas: float | None = None) -> np.ndarray:
     """The signal's share of the ``power`` spectrum (bins ``df`` [Hz] apart) over white noise
     of ``S_n`` per bin: the average over ``smoothing_hz`` less ``oversubtract`` S_n, floored
-    at 0; with ``resolution_hz``, the average over that finer width where the coarse one is
-    above zero (a gate against the scatter of a fine average over noise-only bins)."""
-    coarse = np.maximum(band_average(power, df, smoothing_hz) - oversubtract * S_n, 0.0)
+    at 0; with ``resolution_hz``, the average over that finer width, kept only where the
+    coarse one is signal (a gate against the scatter of a fine average over noise-only bins).
+
+    The gate: the coarse average exceeds ``oversubtract`` S_n, or, with ``gate_sigmas``,
+    exceeds S_n by that many of its standard errors under noise alone, S_n / sqrt(k) over
+    its k bins (the periodogram of white noise is exponential, of standard deviation S_n per
+    bin), so the threshold falls towards S_n as the recording grows."""
+    coarse = band_average(power, df, smoothing_hz)
+    estimate = np.maximum(coarse - oversubtract * S_n, 0.0)
     if resolution_hz is None:
-        return coarse
+        return estimate
+    bins = max(1, int(round(smoothing_hz / df)))
+    gate = oversubtract if gate_sigmas is None else 1.0 + gate_sigmas / np.sqrt(bins)
     fine = np.maximum(band_average(power, df, resolution_hz) - oversubtract * S_n, 0.0)
-    return np.where(coarse > 0, fine, 0.0)
+    return np.where(coarse > gate * S_n, fine, 0.0)
 
 
 def deconvolve(t, H_bpm, sigma_bpm: float, lin: LinearModel, S_x=None, *,
                smoothing_hz: float = 0.05, oversubtract: float = 1.5,
-               resolution_hz: float | None = None) -> dict:
+               resolution_hz: float | None = None, gate_sigmas: float | None = None) -> dict:
     """Wiener deconvolution of heart rate ``H_bpm`` [bpm] on the uniform grid ``t`` [s].
 
     ``S_x`` is the set-point's power per bin of the evenly extended series' FFT (length
@@ -150,7 +159,8 @@ def deconvolve(t, H_bpm, sigma_bpm: float, lin: LinearModel, S_x=None, *,
     if S_x is None:
         S_x = spectrum_estimate(np.abs(Y) ** 2, f[1], S_n, smoothing_hz=smoothing_hz,
                                 oversubtract=oversubtract,
-                                resolution_hz=resolution_hz) / np.abs(G_H) ** 2
+                                resolution_hz=resolution_hz,
+                                gate_sigmas=gate_sigmas) / np.abs(G_H) ** 2
     X = np.conj(G_H) * S_x / (np.abs(G_H) ** 2 * S_x + S_n) * Y
 
     def back(Z):

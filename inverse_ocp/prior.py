@@ -60,32 +60,48 @@ class PriorMean:
         smoothing_hz, resolution_hz: the Wiener filter's spectral estimate
             (:func:`baroreflex.wiener_inverse.spectrum_estimate`): the heart rate's power is
             averaged over ``resolution_hz`` (0.01 Hz) where its average over
-            ``smoothing_hz`` (0.1 Hz, the gate) clears the noise, and is zero elsewhere.
-            Set-point oscillations are narrow-band (the Mayer and respiratory rhythms hold
-            their frequency for minutes), and a fine average lets the filter pass their
-            peaks and withhold the noise between them; the coarse gate keeps the scatter of
-            fine averages over noise-only bins out (the ``wiener`` filter ungated at 0.01 Hz
-            passed 0.1 mmHg RMS above 0.5 Hz, fast seeds 600/640). Measured on fast, seeds
-            600-620 (12 recordings): P_sp SMAPE 0.00505 against 0.00526 with one 0.05 Hz
-            average, 0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at
-            0.01 Hz); slow, noisy and mismatch within 0.5 %; fast at 3 bpm (700/710)
-            0.01552 against 0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config
-            file), uses the ``smoothing_hz`` average alone.
+            ``smoothing_hz`` (0.1 Hz, the gate) clears the noise (``gate_sigmas``), and is
+            zero elsewhere. Set-point oscillations are narrow-band (the Mayer and
+            respiratory rhythms hold their frequency for minutes), and a fine average lets
+            the filter pass their peaks and withhold the noise between them; the coarse gate
+            keeps the scatter of fine averages over noise-only bins out (the ``wiener``
+            filter ungated at 0.01 Hz passed 0.1 mmHg RMS above 0.5 Hz, fast seeds
+            600/640). Measured with the gate at 3 x the noise, on fast, seeds 600-620 (12
+            recordings): P_sp SMAPE 0.00505 against 0.00526 with one 0.05 Hz average,
+            0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at 0.01 Hz);
+            slow, noisy and mismatch within 0.5 %; fast at 3 bpm (700/710) 0.01552 against
+            0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config file), uses the
+            ``smoothing_hz`` average alone.
         resolution_periods: the fine average spans at least this many of the recording's
             own frequency bins 1 / T (T its duration [s]): on short recordings 0.01 Hz is
             one or two bins, whose scatter the gate does not remove (fast, seeds 720-750,
             16 recordings: 60 s 0.00570 at 3 / T = 0.05 Hz against 0.00582 at 0.01 Hz and
             0.00574 with one 0.05 Hz average; 120 s 0.00537 at 0.025 Hz against 0.00541
             and 0.00540). From 300 s on, 0.01 Hz governs.
+        gate_sigmas: the gate passes a band whose ``smoothing_hz`` average exceeds the
+            noise's power by this many standard errors of that average under noise alone
+            (:func:`baroreflex.wiener_inverse.spectrum_estimate`): 1 + 5.5 / sqrt(k) times
+            the noise's power over the average's k bins, 1.50 on a 600 s recording, 2.1 at
+            120 s, 2.6 at 60 s. None gates at ``oversubtract`` (3) instead, which withheld
+            every band whose signal is below twice the noise: fast at 2.5 bpm (seeds
+            900/910, 8 recordings) P_sp SMAPE 0.01151 against 0.01276 (gates 1.25 x / 1.5
+            x / 2 x / 3 x at 600 s: 0.01154, 0.01151, 0.01219, 0.01273); at 3 bpm (700/710)
+            0.01337 against 0.01552; at 2 bpm (920/930) 0.00966 against 0.01065. Where the
+            spectral average has fewer bins a fixed low gate lets noise through (120 s fast,
+            seeds 720-750: 0.00647 at 1.5 x, 0.00537 at 3 x, 0.00528 by this rule; 0.0125
+            against 0.0129 at 2.5 bpm); slow, noisy and mismatch are unchanged at four
+            digits (seeds 600/640 and 610/650), the white-noise mixed recordings of seeds
+            500-630 (28) improve from 0.00823 to 0.00765 (worst 1.22 x no mean, unchanged).
         oversubtract: noise power subtracted from the averaged spectrum, in units of the
             noise's power per bin. The noise power is subtracted
             3 x here (the ``wiener`` method: 1.5 x): a bin of noise passed into m costs the
             OCP more than a bin of signal withheld, which its own fit recovers, and on short
             recordings the spectral average has few bins and more scatter (fast, 120 s,
             seeds 720/730: P_sp SMAPE 0.0073 at 1.5 x, 0.0057 at 3 x, 0.0065 without a mean;
-            600 s recordings 0-2 % better). The price is at high noise, where fewer bins clear
-            the threshold: fast at 3 bpm (seeds 700/710) 0.0157 at 3 x, 0.0144 at 1.5 x,
-            0.0169 without a mean (measured with one 0.05 Hz average).
+            600 s recordings 0-2 % better; measured with one 0.05 Hz average gated at the
+            same 3 x). Since the gate is ``gate_sigmas``, the subtraction decides how much of
+            a band that passes goes in, not which bands pass: 2 x and 3 x are within 1.3 %
+            of each other on fast at 600 s and 120 s, 1 and 2.5 bpm (seeds as above).
     """
 
     kind: str = "auto"
@@ -95,6 +111,7 @@ class PriorMean:
     oversubtract: float = 3.0
     resolution_hz: float | None = 0.01
     resolution_periods: float = 3.0
+    gate_sigmas: float | None = 5.5
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -106,6 +123,8 @@ class PriorMean:
             raise ValueError("need 0 < resolution_hz <= smoothing_hz (or None)")
         if not self.resolution_periods >= 0:
             raise ValueError("need resolution_periods >= 0")
+        if self.gate_sigmas is not None and not self.gate_sigmas >= 0:
+            raise ValueError("need gate_sigmas >= 0 (or None)")
 
     def resolution_for(self, duration_s: float) -> float | None:
         """The fine average's width [Hz] on a recording of ``duration_s`` [s] (None: none)."""
@@ -146,9 +165,10 @@ def prior_mean(t, H_bpm, H_measured_bpm, sigma_bpm: float, params: Parameters,
     lin = linearise(Psp0, params)
     resolution = config.resolution_for(len(t) * dt)
     filtered = deconvolve(t, H_bpm, sigma_bpm, lin, smoothing_hz=config.smoothing_hz,
-                          oversubtract=config.oversubtract, resolution_hz=resolution)["Psp"]
+                          oversubtract=config.oversubtract, resolution_hz=resolution,
+                          gate_sigmas=config.gate_sigmas)["Psp"]
     m = high_band(filtered, dt, config.cutoff_hz)
     return m, record | {"kind": "wiener", "cutoff_hz": config.cutoff_hz,
-                        "resolution_hz": resolution,
+                        "resolution_hz": resolution, "gate_sigmas": config.gate_sigmas,
                         "operating_setpoint_mmHg": Psp0,
                         "rms_mmHg": float(np.sqrt(np.mean(m**2)))}

@@ -122,6 +122,25 @@ def test_prior_settings_are_checked():
         Weighting(prior=PriorMean(cutoff_hz=0.0))
     with pytest.raises(ValueError, match="resolution_hz"):
         PriorMean(resolution_hz=0.2, smoothing_hz=0.1)
+    with pytest.raises(ValueError, match="gate_sigmas"):
+        PriorMean(gate_sigmas=-1.0)
+
+
+@pytest.mark.parametrize("seed", [3, 5])
+def test_the_gate_in_standard_errors_passes_the_oscillations_at_high_noise(params, seed):
+    """At 2.5 bpm the set-point's bands are within 3 x the noise's power, and a gate at
+    3 x withholds them; 5.5 standard errors (1.5 x over 600 s) lets them in (mmHg RMS to
+    the true band above 0.1 Hz: 0.66 against 1.18 on seed 3, 0.45 against 0.96 on 5)."""
+    rec = next(iter(scenario("fast", noise_bpm=2.5).recordings(1, seed)))
+    truth = high_band(rec.Psp, float(rec.t[1] - rec.t[0]), 0.1)
+    inner = slice(250, -250)
+
+    def distance(config):
+        m, info = prior_mean(rec.t, rec.H, rec.H, 2.5, params, config)
+        assert info["gate_sigmas"] == config.gate_sigmas
+        return float(np.sqrt(np.mean((m - truth)[inner] ** 2)))
+
+    assert distance(PriorMean()) < 0.7 * distance(PriorMean(gate_sigmas=None))
 
 
 def test_the_fine_average_spans_at_least_three_of_the_recordings_bins():

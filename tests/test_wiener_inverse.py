@@ -127,3 +127,26 @@ def test_fine_spectrum_is_gated_by_the_coarse_one_and_resolves_a_line():
     assert fine[line] > 7 * coarse[line]
     # and the estimate keeps the line's total power within 10 %
     assert fine.sum() == pytest.approx(coarse.sum(), rel=0.1)
+
+
+def test_the_gate_in_standard_errors_keeps_noise_out_and_lets_a_weak_line_in():
+    """The coarse average of white noise over k bins scatters by S_n / sqrt(k): a gate
+    1 + c / sqrt(k) keeps noise alone out at any length, where a fixed 1.5 S_n passes noise
+    on a short series and a fixed 3 S_n withholds a line at twice the noise on a long one."""
+    rng = np.random.default_rng(4)
+    dt, kw = 0.2, dict(smoothing_hz=0.1, oversubtract=1.5, resolution_hz=0.01)
+
+    def spectrum(x, **extra):
+        power = np.abs(np.fft.rfft(x)) ** 2
+        return spectrum_estimate(power, 1.0 / (x.size * dt), float(x.size), **kw | extra)
+
+    short = rng.normal(0.0, 1.0, 600)  # 120 s: the gate is 1 + 5.5 / sqrt(12) = 2.6
+    assert np.count_nonzero(spectrum(short)) > 0  # gated at 1.5 S_n: noise passes
+    assert np.count_nonzero(spectrum(short, gate_sigmas=5.5)) == 0
+    N = 6000  # 1200 s: k = 120 bins, the gate is 1.50 S_n
+    t = np.arange(N) * dt
+    weak = 0.35 * np.sin(2 * np.pi * 0.25 * t) + rng.normal(0.0, 1.0, N)  # ~2.5 S_n
+    line = np.argmin(np.abs(np.fft.rfftfreq(N, dt) - 0.25))
+    assert spectrum(weak, gate_sigmas=5.5)[line] > 0
+    assert spectrum(weak, oversubtract=3.0)[line] == 0  # gated at 3 S_n
+    assert np.count_nonzero(spectrum(rng.normal(0.0, 1.0, N), gate_sigmas=5.5)) == 0
