@@ -127,9 +127,11 @@ def spectrum_estimate(power, df: float, S_n: float, *, smoothing_hz: float,
     coarse one is signal (a gate against the scatter of a fine average over noise-only bins).
 
     The gate: the coarse average exceeds ``oversubtract`` S_n, or, with ``gate_sigmas``,
-    exceeds S_n by that many of its standard errors under noise alone, S_n / sqrt(k) over
-    its k bins (the periodogram of white noise is exponential, of standard deviation S_n per
-    bin), so the threshold falls towards S_n as the recording grows."""
+    exceeds (1 + gate_sigmas / sqrt(k)) S_n over its k bins, so the threshold falls towards
+    S_n as the recording grows. S_n / sqrt(k) is the standard error of a k-bin average of a
+    plain periodogram of white noise (exponential bins, standard deviation S_n); the FFT of
+    an evenly extended series (:func:`deconvolve`) has bins of standard deviation sqrt(2)
+    S_n, of which ``gate_sigmas`` 5.5 is 3.9 standard errors."""
     coarse = band_average(power, df, smoothing_hz)
     estimate = np.maximum(coarse - oversubtract * S_n, 0.0)
     if resolution_hz is None:
@@ -147,7 +149,8 @@ def deconvolve(t, H_bpm, sigma_bpm: float, lin: LinearModel, S_x=None, *,
 
     ``S_x`` is the set-point's power per bin of the evenly extended series' FFT (length
     2 N); None estimates it from the data. ``resolution_hz`` (finer than ``smoothing_hz``)
-    estimates it at that resolution where the ``smoothing_hz`` estimate is above zero and
+    estimates it at that resolution where the ``smoothing_hz`` average is signal (above
+    ``oversubtract`` S_n, or with ``gate_sigmas`` the gate of :func:`spectrum_estimate`) and
     sets it to zero elsewhere. Returns Psp, P [mmHg] and the fitted H [bpm].
     """
     H = np.asarray(H_bpm, float)

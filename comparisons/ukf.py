@@ -55,6 +55,8 @@ from baroreflex.units import bpm_to_hz
 
 METHOD = "ukf"
 Q_RULES = ("auto", "cross_validation", "likelihood")
+#: cross-validation needs this many held-out samples; fewer fall back to the likelihood
+MIN_HELD_OUT = 20
 
 
 @dataclass(frozen=True)
@@ -255,6 +257,8 @@ def estimate(recording: Recording, params: Parameters | None = None,
         rule = cfg.q_rule
         if rule == "auto":
             rule = "likelihood" if held_over_beats(colour) else "cross_validation"
+        if rule == "cross_validation" and use.sum() < MIN_HELD_OUT * cfg.cv_every:
+            rule = "likelihood"  # too few samples to hold out
         q, choice = choose_q_Psp(z, use, dt, sigma, x0, p, cfg, rule)
     else:
         q, choice = cfg.q_Psp, {}

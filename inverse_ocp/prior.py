@@ -71,18 +71,20 @@ class PriorMean:
             0.00506 at 0.005 Hz (seeds 600/640: 0.00528 at 0.02 Hz, 0.00522 at 0.01 Hz);
             slow, noisy and mismatch within 0.5 %; fast at 3 bpm (700/710) 0.01552 against
             0.01559. None, or ``resolution_hz = smoothing_hz`` (in a config file), uses the
-            ``smoothing_hz`` average alone.
+            ``smoothing_hz`` average alone (the latter still gated by ``gate_sigmas``,
+            which is stricter than the subtraction only below about 40 s).
         resolution_periods: the fine average spans at least this many of the recording's
             own frequency bins 1 / T (T its duration [s]): on short recordings 0.01 Hz is
             one or two bins, whose scatter the gate does not remove (fast, seeds 720-750,
             16 recordings: 60 s 0.00570 at 3 / T = 0.05 Hz against 0.00582 at 0.01 Hz and
             0.00574 with one 0.05 Hz average; 120 s 0.00537 at 0.025 Hz against 0.00541
             and 0.00540). From 300 s on, 0.01 Hz governs.
-        gate_sigmas: the gate passes a band whose ``smoothing_hz`` average exceeds the
-            noise's power by this many standard errors of that average under noise alone
-            (:func:`baroreflex.wiener_inverse.spectrum_estimate`): 1 + 5.5 / sqrt(k) times
-            the noise's power over the average's k bins, 1.50 on a 600 s recording, 2.1 at
-            120 s, 2.6 at 60 s. None gates at ``oversubtract`` (3) instead, which withheld
+        gate_sigmas: the gate passes a band whose ``smoothing_hz`` average exceeds
+            1 + 5.5 / sqrt(k) times the noise's power over the average's k bins
+            (:func:`baroreflex.wiener_inverse.spectrum_estimate`; 3.9 standard errors of
+            that average under noise alone): 1.50 on a 600 s recording, 2.1 at 120 s, 2.6
+            at 60 s. None (from Python; TOML has no null) gates at ``oversubtract`` (3)
+            instead, as before this rule, which withheld
             every band whose signal is below twice the noise: fast at 2.5 bpm (seeds
             900/910, 8 recordings) P_sp SMAPE 0.01151 against 0.01276 (gates 1.25 x / 1.5
             x / 2 x / 3 x at 600 s: 0.01154, 0.01151, 0.01219, 0.01273); at 3 bpm (700/710)

@@ -85,6 +85,17 @@ def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params, 
     assert q_true / 2 < est.extra["q_Psp"] < 2 * q_true
 
 
+def test_ukf_falls_back_to_the_likelihood_where_too_few_samples_can_be_held_out(params):
+    from comparisons.ukf import MIN_HELD_OUT, UKFConfig
+    from comparisons.ukf import estimate as ukf
+
+    H, P = equilibrium(95.0, params)
+    t = np.arange(MIN_HELD_OUT * 5 - 1) * 0.2
+    H_bpm = 60 * H + np.random.default_rng(0).normal(0.0, 1.0, t.size)
+    est = ukf(Recording(t, H_bpm), params, config=UKFConfig(q_rule="cross_validation"))
+    assert est.extra["q_rule"] == "likelihood" and np.isfinite(est.extra["q_Psp"])
+
+
 def test_ukf_config_refuses_an_unknown_rule():
     from comparisons.ukf import UKFConfig
 

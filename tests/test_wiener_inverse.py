@@ -136,17 +136,21 @@ def test_the_gate_in_standard_errors_keeps_noise_out_and_lets_a_weak_line_in():
     rng = np.random.default_rng(4)
     dt, kw = 0.2, dict(smoothing_hz=0.1, oversubtract=1.5, resolution_hz=0.01)
 
-    def spectrum(x, **extra):
+    def spectrum(x, mirrored=False, **extra):
+        x = np.r_[x, x[::-1]] if mirrored else x  # as deconvolve extends the series
         power = np.abs(np.fft.rfft(x)) ** 2
         return spectrum_estimate(power, 1.0 / (x.size * dt), float(x.size), **kw | extra)
 
-    short = rng.normal(0.0, 1.0, 600)  # 120 s: the gate is 1 + 5.5 / sqrt(12) = 2.6
+    short = rng.normal(0.0, 1.0, 600)  # 120 s: k = 12 bins, the gate is 2.6 S_n
     assert np.count_nonzero(spectrum(short)) > 0  # gated at 1.5 S_n: noise passes
     assert np.count_nonzero(spectrum(short, gate_sigmas=5.5)) == 0
+    assert np.count_nonzero(spectrum(short, mirrored=True, gate_sigmas=5.5)) == 0  # k = 24
     N = 6000  # 1200 s: k = 120 bins, the gate is 1.50 S_n
     t = np.arange(N) * dt
     weak = 0.35 * np.sin(2 * np.pi * 0.25 * t) + rng.normal(0.0, 1.0, N)  # ~2.5 S_n
     line = np.argmin(np.abs(np.fft.rfftfreq(N, dt) - 0.25))
-    assert spectrum(weak, gate_sigmas=5.5)[line] > 0
+    assert spectrum(weak, oversubtract=3.0, gate_sigmas=5.5)[line] > 0
     assert spectrum(weak, oversubtract=3.0)[line] == 0  # gated at 3 S_n
     assert np.count_nonzero(spectrum(rng.normal(0.0, 1.0, N), gate_sigmas=5.5)) == 0
+    assert np.count_nonzero(spectrum(rng.normal(0.0, 1.0, N), mirrored=True,
+                                     gate_sigmas=5.5)) == 0
