@@ -112,9 +112,14 @@ def operating_setpoint(H_bpm, params: Parameters | None = None, *,
     return float(brentq(gap, lo, hi))
 
 
+def bins_in(width_hz: float, df: float) -> int:
+    """How many spectral bins ``df`` [Hz] apart a ``width_hz`` average spans (at least 1)."""
+    return max(1, int(round(width_hz / df)))
+
+
 def band_average(x: np.ndarray, df: float, smoothing_hz: float) -> np.ndarray:
     """Moving average of a spectrum ``x`` on bins ``df`` [Hz] apart over ``smoothing_hz``."""
-    k = max(1, int(round(smoothing_hz / df)))
+    k = bins_in(smoothing_hz, df)
     return np.convolve(x, np.ones(k) / k, mode="same") if k > 1 else x
 
 
@@ -136,8 +141,8 @@ def spectrum_estimate(power, df: float, S_n: float, *, smoothing_hz: float,
     estimate = np.maximum(coarse - oversubtract * S_n, 0.0)
     if resolution_hz is None:
         return estimate
-    bins = max(1, int(round(smoothing_hz / df)))
-    gate = oversubtract if gate_sigmas is None else 1.0 + gate_sigmas / np.sqrt(bins)
+    gate = (oversubtract if gate_sigmas is None
+            else 1.0 + gate_sigmas / np.sqrt(bins_in(smoothing_hz, df)))
     fine = np.maximum(band_average(power, df, resolution_hz) - oversubtract * S_n, 0.0)
     return np.where(coarse > gate * S_n, fine, 0.0)
 

@@ -84,11 +84,11 @@ class PriorMean:
             (:func:`baroreflex.wiener_inverse.spectrum_estimate`; 3.9 standard errors of
             that average under noise alone): 1.50 on a 600 s recording, 2.1 at 120 s, 2.6
             at 60 s. None (from Python; TOML has no null) gates at ``oversubtract`` (3)
-            instead, as before this rule, which withheld
-            every band whose signal is below twice the noise: fast at 2.5 bpm (seeds
-            900/910, 8 recordings) P_sp SMAPE 0.01151 against 0.01276 (gates 1.25 x / 1.5
-            x / 2 x / 3 x at 600 s: 0.01154, 0.01151, 0.01219, 0.01273); at 3 bpm (700/710)
-            0.01337 against 0.01552; at 2 bpm (920/930) 0.00966 against 0.01065. Where the
+            instead, as before this rule, which withheld every band whose signal is below
+            twice the noise: fast at 2.5 bpm (seeds 900/910, 8 recordings) P_sp SMAPE
+            0.01151 against 0.01276 (gates 1.25 x / 1.5 x / 2 x / 3 x at 600 s: 0.01154,
+            0.01151, 0.01219, 0.01273); at 3 bpm (700/710) 0.01337 against 0.01552; at
+            2 bpm (920/930) 0.00966 against 0.01065. Where the
             spectral average has fewer bins a fixed low gate lets noise through (120 s fast,
             seeds 720-750: 0.00647 at 1.5 x, 0.00537 at 3 x, 0.00528 by this rule; 0.0125
             against 0.0129 at 2.5 bpm); slow, noisy and mismatch are unchanged at four

@@ -127,9 +127,9 @@ def test_prior_settings_are_checked():
 
 
 @pytest.mark.parametrize("seed", [3, 5])
-def test_the_gate_in_standard_errors_passes_the_oscillations_at_high_noise(params, seed):
+def test_the_length_dependent_gate_passes_the_oscillations_at_high_noise(params, seed):
     """At 2.5 bpm the set-point's bands are within 3 x the noise's power, and a gate at
-    3 x withholds them; 5.5 standard errors (1.5 x over 600 s) lets them in (mmHg RMS to
+    3 x withholds them; 1 + 5.5 / sqrt(k) (1.5 x over 600 s) lets them in (mmHg RMS to
     the true band above 0.1 Hz: 0.66 against 1.18 on seed 3, 0.45 against 0.96 on 5)."""
     rec = next(iter(scenario("fast", noise_bpm=2.5).recordings(1, seed)))
     truth = high_band(rec.Psp, float(rec.t[1] - rec.t[0]), 0.1)

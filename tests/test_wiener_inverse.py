@@ -129,8 +129,9 @@ def test_fine_spectrum_is_gated_by_the_coarse_one_and_resolves_a_line():
     assert fine.sum() == pytest.approx(coarse.sum(), rel=0.1)
 
 
-def test_the_gate_in_standard_errors_keeps_noise_out_and_lets_a_weak_line_in():
-    """The coarse average of white noise over k bins scatters by S_n / sqrt(k): a gate
+def test_the_length_dependent_gate_keeps_noise_out_and_lets_a_weak_line_in():
+    """The coarse average of a plain periodogram of white noise over k bins scatters by
+    S_n / sqrt(k) (the mirrored series' by sqrt(2) more): a gate
     1 + c / sqrt(k) keeps noise alone out at any length, where a fixed 1.5 S_n passes noise
     on a short series and a fixed 3 S_n withholds a line at twice the noise on a long one."""
     rng = np.random.default_rng(4)
