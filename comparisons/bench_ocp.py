@@ -2,7 +2,7 @@
 corruptions, scaling in N (with peak memory) and the infeasible-data diagnostic.
 
     python -m comparisons.bench_ocp [--sections accuracy,corruption,design,scaling,infeasible,
-                                                solver]
+                                                solver,growth] [--sizes 3000,7501,30000]
 """
 
 from __future__ import annotations
@@ -24,9 +24,11 @@ from inverse_ocp.solve import estimate as ocp
 
 VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
 #: The default before issue 10: lambda 1, the fixed 12 s window, no prior mean, IPOPT's own
-#: refinement and multiplier initialisation.
+#: refinement and multiplier initialisation, NLP windows of 12 000 samples that overlap by
+#: 1000 (200 s at the benchmark's 5 Hz).
 PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, kind="none",
-                            min_refinement_steps=1, constr_mult_init_max=1000.0)
+                            min_refinement_steps=1, constr_mult_init_max=1000.0,
+                            window_samples=12000, overlap_s=200.0, min_overlaps=3)
 
 
 def _row(label, ests, extra=""):
@@ -169,6 +171,31 @@ def scaling(sizes):
                   f"{1e3 * r['choice_seconds']:9.1f} {r['lam']:7.3g}", flush=True)
 
 
+def growth(small: int, large: int, rounds: int):
+    """Cost growth from ``small`` to ``large`` samples (us per sample, large / small), in
+    paired rounds: each round times both sizes back to back, so a slow spell of the machine
+    moves both (the per-size table above times each size in its own process, minutes apart)."""
+    from inverse_ocp import transcription
+
+    recs = {N: next(generate(1, seed=4, config=SyntheticConfig(
+        duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0))) for N in (small, large)}
+    print(f"\nCost growth {small} -> {large} samples (5 Hz, 1 bpm noise; build + solve; "
+          f"{rounds} paired rounds; 1.00 = linear)")
+    ratios = {"default": [], "previous": []}
+    for _ in range(rounds):
+        for label, cfg in (("default", OCPConfig()), ("previous", PREVIOUS_DEFAULT)):
+            seconds = {}
+            for N, rec in recs.items():
+                transcription._CACHE.clear()
+                t0 = time.perf_counter()
+                ocp(rec, config=cfg)
+                seconds[N] = (time.perf_counter() - t0) / N
+            ratios[label].append(seconds[large] / seconds[small])
+    for label, r in ratios.items():
+        print(f"  {label:9} per round {' '.join(f'{x:.3f}' for x in r)}   median "
+              f"{np.median(r):.3f}")
+
+
 def solver(n):
     """IPOPT's default refinement and multiplier initialisation against the defaults here
     (``SolverOptions``), on the same recordings of every scenario (seed 540)."""
@@ -214,9 +241,10 @@ def infeasible():
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sections", default="accuracy,corruption,design,scaling,infeasible")
+    ap.add_argument("--sections", default="accuracy,corruption,design,scaling,growth,infeasible")
     ap.add_argument("--n", type=int, default=12)
     ap.add_argument("--sizes", default="3000,7500,30000,200000")
+    ap.add_argument("--rounds", type=int, default=5, help="paired rounds of 'growth'")
     ap.add_argument("--one-size", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.one_size:
@@ -233,6 +261,9 @@ def main(argv=None):
         solver(3)
     if "scaling" in sections:
         scaling([int(x) for x in args.sizes.split(",")])
+    if "growth" in sections:
+        sizes = sorted(int(x) for x in args.sizes.split(","))
+        growth(sizes[0], max(x for x in sizes if x <= 30000), args.rounds)
     if "infeasible" in sections:
         infeasible()
 

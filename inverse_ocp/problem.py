@@ -171,15 +171,40 @@ class SolverOptions:
 
 @dataclass(frozen=True)
 class WindowConfig:
-    """Recordings longer than ``window_samples`` are solved in overlapping windows, blended
-    linearly over ``overlap_samples``."""
+    """Recordings longer than one window are solved in overlapping windows of one reused
+    NLP, blended linearly where they overlap.
 
-    window_samples: int = 12000
-    overlap_samples: int = 1000
+    Attributes:
+        window_samples: the most samples one NLP holds. IPOPT takes more iterations on a
+            longer window (22 at 3000 samples, 25 at 10 667, 29 at 30 000 on the same
+            recording), so a long recording is cheapest per sample in windows of a few
+            thousand (``comparisons/bench_ocp.py --sections scaling``).
+        overlap_s: the time [s] neighbouring windows share. A window's edge moves the
+            estimate over a time set by the dynamics and the regulariser, not over a number
+            of samples: 60 s keeps the windowed P_sp within 3.3 % of the estimation error's
+            RMS of one solve over the whole recording, at 5 and at 10 Hz.
+        min_overlaps: a window spans at least this many overlaps, so the shared samples
+            cost at most about 1 / (min_overlaps - 1) of the solve; at sampling rates above
+            ``window_samples / (min_overlaps * overlap_s)`` (6.7 Hz by default) the window
+            grows with the rate.
+    """
+
+    window_samples: int = 4000
+    overlap_s: float = 60.0
+    min_overlaps: int = 10
 
     def __post_init__(self):
-        if self.window_samples < 50 or not 0 <= 2 * self.overlap_samples < self.window_samples:
-            raise ValueError("need window_samples >= 50 and 0 <= 2 overlap < window")
+        if self.window_samples < 50:
+            raise ValueError("need window_samples >= 50")
+        if self.overlap_s < 0:
+            raise ValueError("need overlap_s >= 0")
+        if self.min_overlaps < 3:
+            raise ValueError("need min_overlaps >= 3 (a window must hold both its overlaps)")
+
+    def samples(self, dt: float) -> tuple[int, int]:
+        """(window, overlap) in samples at the sampling step ``dt`` [s]."""
+        overlap = round(self.overlap_s / dt)
+        return max(self.window_samples, self.min_overlaps * overlap), overlap
 
 
 @dataclass(frozen=True)

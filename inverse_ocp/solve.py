@@ -94,7 +94,8 @@ def estimate(
     Psp0 = P0 - (warm["P"] - warm["Psp"])
     H0 = f.H * 60.0
 
-    plan = window_plan(N, cfg.windows.window_samples, cfg.windows.overlap_samples)
+    window, overlap = cfg.windows.samples(dt)
+    plan = window_plan(N, window, overlap)
     size = plan[0][1] - plan[0][0]
     build_start = time.perf_counter()
     nlp, cached = transcription_for(size, cfg, p)
@@ -126,6 +127,7 @@ def estimate(
              "prior_mean": prior,
              "smoothing": smoothing,
              "build_seconds": build_seconds, "nlp_cached": cached, "windows": len(plan),
+             "window_samples": size, "overlap_samples": overlap if len(plan) > 1 else 0,
              "ipopt_status": statuses, "objective": obj, "active_constraints": active,
              "artefact_samples": int(artefact.sum()), "despiked_samples": int(f.despiked.sum())}
 

@@ -129,14 +129,30 @@ def test_nlp_is_built_once_per_size(params, noisy_300s):
 
 
 def test_windowed_solve_matches_single_window(params, noisy_300s):
-    rec = noisy_300s[2]
+    """At the default 60 s overlap the seams cost a small fraction of the estimation error."""
+    rec = noisy_300s[0]
     whole = estimate(rec, params)
-    windowed = estimate(rec, params, override(OCPConfig(), window_samples=600, overlap_samples=150))
-    assert windowed.extra["windows"] > 1
-    inner = slice(50, -50)
-    assert np.max(np.abs(windowed.Psp - whole.Psp)[inner]) < 1.0  # mmHg
+    windowed = estimate(rec, params, override(OCPConfig(), window_samples=800, min_overlaps=3))
+    assert windowed.extra["windows"] == 3 and windowed.extra["window_samples"] == 701
+    assert windowed.extra["overlap_samples"] == 300
+    diff = windowed.Psp - whole.Psp
+    rms_error = np.sqrt(np.mean((whole.Psp - rec.Psp) ** 2))  # mmHg
+    assert np.sqrt(np.mean(diff**2)) < 0.03 * rms_error
+    assert np.max(np.abs(diff)) < 0.25 * rms_error
     jumps = np.abs(np.diff(windowed.Psp))
-    assert jumps.max() < 3 * np.abs(np.diff(whole.Psp)).max() + 0.5  # no seams
+    assert jumps.max() < 1.05 * np.abs(np.diff(whole.Psp)).max()  # no seams
+
+
+def test_window_overlap_is_a_time_and_windows_grow_with_the_rate():
+    w = OCPConfig().windows
+    assert w.samples(0.2) == (4000, 300)  # 5 Hz
+    assert w.samples(0.1) == (6000, 600)  # 10 Hz: ten overlaps per window
+    assert w.samples(0.25) == (4000, 240)
+    for dt in (0.02, 0.1, 0.2, 1.0):
+        window, overlap = w.samples(dt)
+        plan = window_plan(100000, window, overlap)
+        shared = [b0 - a1 for (_, b0), (a1, _) in zip(plan, plan[1:], strict=False)]
+        assert min(shared) >= overlap and 2 * overlap < window
 
 
 def test_window_plan_and_blend_are_a_partition_of_unity():
@@ -164,8 +180,9 @@ def test_config_validation():
         override(OCPConfig(), scheme="euler")
     with pytest.raises(ValueError):
         override(OCPConfig(), scheme="radau", degree=5)
-    with pytest.raises(ValueError):
-        override(OCPConfig(), window_samples=100, overlap_samples=60)
+    for bad in (dict(window_samples=10), dict(overlap_s=-1.0), dict(min_overlaps=2)):
+        with pytest.raises(ValueError):
+            override(OCPConfig(), **bad)
 
 
 def test_optional_boundedness_constraints_hold(params, noisy_300s):

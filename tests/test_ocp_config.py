@@ -71,8 +71,8 @@ def test_override_by_name_and_by_path():
     assert cfg.weighting.lam == 0.1 and cfg.margins.eps_sat == 0.02
     assert cfg.solver.max_iter == 30 and OCPConfig().weighting.lam is None
     # a window and its overlap change together
-    w = override(OCPConfig(), window_samples=100, overlap_samples=20).windows
-    assert (w.window_samples, w.overlap_samples) == (100, 20)
+    w = override(OCPConfig(), window_samples=100, overlap_s=20.0).windows
+    assert (w.window_samples, w.overlap_s) == (100, 20.0)
 
 
 def test_override_rejects_unknown_ambiguous_and_invalid():
