@@ -26,9 +26,11 @@ VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
 #: The default before issue 10: lambda 1, the fixed 12 s window, no prior mean, IPOPT's own
 #: refinement and multiplier initialisation, NLP windows of 12 000 samples that overlap by
 #: 1000 (200 s at the benchmark's 5 Hz).
+OLD_WINDOWS = dict(window_samples=12000, overlap_s=200.0, min_overlaps=3)
 PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, kind="none",
-                            min_refinement_steps=1, constr_mult_init_max=1000.0,
-                            window_samples=12000, overlap_s=200.0, min_overlaps=3)
+                            min_refinement_steps=1, constr_mult_init_max=1000.0, **OLD_WINDOWS)
+#: Today's default with only the former windows: what the window change alone is worth.
+OLD_WINDOWS = override(OCPConfig(), **OLD_WINDOWS)
 
 
 def _row(label, ests, extra=""):
@@ -147,7 +149,7 @@ def scaling(sizes):
     print("\nCompute per recording (build + solve, median of 3; 200 000 once), peak memory of "
           "a process that reads the CSV and solves it (5 Hz, 1 bpm noise)")
     print("  'previous' = the former default (lambda 1, 12 s window, IPOPT's refinement and "
-          "multiplier defaults) in the same process; "
+          "multiplier defaults, NLP windows of 12 000 samples sharing 1000) in the same process; "
           "'choice' = the adaptive window/lambda choice alone")
     print(f"{'N':>8} {'windows':>7} {'seconds':>8} {'us/sample':>9} {'build s':>8} "
           f"{'iters':>6} {'peak RSS MB':>11} {'NRMSE Psp':>9} {'previous s':>10} "
@@ -179,11 +181,13 @@ def growth(small: int, large: int, rounds: int):
 
     recs = {N: next(generate(1, seed=4, config=SyntheticConfig(
         duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0))) for N in (small, large)}
-    print(f"\nCost growth {small} -> {large} samples (5 Hz, 1 bpm noise; build + solve; "
-          f"{rounds} paired rounds; 1.00 = linear)")
-    ratios = {"default": [], "previous": []}
+    configs = {"default": OCPConfig(), "old windows": OLD_WINDOWS, "previous": PREVIOUS_DEFAULT}
+    print(f"\nCost growth {small} -> {large} samples (5 Hz, 1 bpm noise; the whole estimate; "
+          f"{rounds} paired rounds; 1.00 = linear); 'old windows' = the default with the "
+          "former windows (12 000 samples sharing 1000), 'previous' = the former default")
+    ratios = {label: [] for label in configs}
     for _ in range(rounds):
-        for label, cfg in (("default", OCPConfig()), ("previous", PREVIOUS_DEFAULT)):
+        for label, cfg in configs.items():
             seconds = {}
             for N, rec in recs.items():
                 transcription._CACHE.clear()
@@ -192,7 +196,7 @@ def growth(small: int, large: int, rounds: int):
                 seconds[N] = (time.perf_counter() - t0) / N
             ratios[label].append(seconds[large] / seconds[small])
     for label, r in ratios.items():
-        print(f"  {label:9} per round {' '.join(f'{x:.3f}' for x in r)}   median "
+        print(f"  {label:11} per round {' '.join(f'{x:.3f}' for x in r)}   median "
               f"{np.median(r):.3f}")
 
 
@@ -262,8 +266,10 @@ def main(argv=None):
     if "scaling" in sections:
         scaling([int(x) for x in args.sizes.split(",")])
     if "growth" in sections:
-        sizes = sorted(int(x) for x in args.sizes.split(","))
-        growth(sizes[0], max(x for x in sizes if x <= 30000), args.rounds)
+        sizes = sorted(int(x) for x in args.sizes.split(",") if int(x) <= 30000)
+        if len(sizes) < 2:
+            ap.error("growth needs two --sizes of at most 30000 samples")
+        growth(sizes[0], sizes[-1], args.rounds)
     if "infeasible" in sections:
         infeasible()
 

@@ -183,10 +183,11 @@ class WindowConfig:
             estimate over a time set by the dynamics and the regulariser, not over a number
             of samples: 60 s keeps the windowed P_sp within 3.3 % of the estimation error's
             RMS of one solve over the whole recording, at 5 and at 10 Hz.
-        min_overlaps: a window spans at least this many overlaps, so the shared samples
-            cost at most about 1 / (min_overlaps - 1) of the solve; at sampling rates above
-            ``window_samples / (min_overlaps * overlap_s)`` (6.7 Hz by default) the window
-            grows with the rate.
+        min_overlaps: the largest window is at least this many overlaps long, so where a
+            recording needs many windows the shared samples cost at most about
+            1 / (min_overlaps - 1) of the solve; at sampling rates above
+            ``window_samples / (min_overlaps * overlap_s)`` (6.7 Hz by default) the largest
+            window grows with the rate (no cap: 250 Hz gives windows of 150 000 samples).
     """
 
     window_samples: int = 4000
@@ -202,7 +203,8 @@ class WindowConfig:
             raise ValueError("need min_overlaps >= 3 (a window must hold both its overlaps)")
 
     def samples(self, dt: float) -> tuple[int, int]:
-        """(window, overlap) in samples at the sampling step ``dt`` [s]."""
+        """(largest window, overlap) in samples at the sampling step ``dt`` [s]; an overlap
+        under half a sample is none (the windows then meet without blending)."""
         overlap = round(self.overlap_s / dt)
         return max(self.window_samples, self.min_overlaps * overlap), overlap
 

@@ -127,7 +127,8 @@ def estimate(
              "prior_mean": prior,
              "smoothing": smoothing,
              "build_seconds": build_seconds, "nlp_cached": cached, "windows": len(plan),
-             "window_samples": size, "overlap_samples": overlap if len(plan) > 1 else 0,
+             "window_samples": size,
+             "overlap_samples": plan[0][1] - plan[1][0] if len(plan) > 1 else 0,
              "ipopt_status": statuses, "objective": obj, "active_constraints": active,
              "artefact_samples": int(artefact.sum()), "despiked_samples": int(f.despiked.sum())}
 

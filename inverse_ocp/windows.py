@@ -22,11 +22,9 @@ def blend_weights(plan: list[tuple[int, int]], N: int) -> list[np.ndarray]:
     weights = []
     for i, (a, b) in enumerate(plan):
         w = np.ones(b - a)
-        if i > 0:
-            ov = plan[i - 1][1] - a
+        if i > 0 and (ov := plan[i - 1][1] - a) > 0:
             w[:ov] = np.linspace(0.0, 1.0, ov + 2)[1:-1]
-        if i < len(plan) - 1:
-            ov = b - plan[i + 1][0]
+        if i < len(plan) - 1 and (ov := b - plan[i + 1][0]) > 0:
             w[-ov:] = np.linspace(1.0, 0.0, ov + 2)[1:-1]
         weights.append(w)
     total = np.zeros(N)

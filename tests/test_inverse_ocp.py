@@ -132,9 +132,9 @@ def test_windowed_solve_matches_single_window(params, noisy_300s):
     """At the default 60 s overlap the seams cost a small fraction of the estimation error."""
     rec = noisy_300s[0]
     whole = estimate(rec, params)
-    windowed = estimate(rec, params, override(OCPConfig(), window_samples=800, min_overlaps=3))
+    windowed = estimate(rec, params, override(OCPConfig(), window_samples=900, min_overlaps=3))
     assert windowed.extra["windows"] == 3 and windowed.extra["window_samples"] == 701
-    assert windowed.extra["overlap_samples"] == 300
+    assert windowed.extra["overlap_samples"] == 301  # 300 asked; the even spread gives 301
     diff = windowed.Psp - whole.Psp
     rms_error = np.sqrt(np.mean((whole.Psp - rec.Psp) ** 2))  # mmHg
     assert np.sqrt(np.mean(diff**2)) < 0.03 * rms_error
@@ -153,6 +153,21 @@ def test_window_overlap_is_a_time_and_windows_grow_with_the_rate():
         plan = window_plan(100000, window, overlap)
         shared = [b0 - a1 for (_, b0), (a1, _) in zip(plan, plan[1:], strict=False)]
         assert min(shared) >= overlap and 2 * overlap < window
+
+
+def test_windows_without_overlap_meet_and_blend_to_ones():
+    w = override(OCPConfig(), overlap_s=0.0).windows
+    assert w.samples(0.2) == (4000, 0)
+    assert override(OCPConfig(), overlap_s=0.09).windows.samples(0.2)[1] == 0  # < half a sample
+    plan = window_plan(12000, 4000, 0)
+    assert plan == [(0, 4000), (4000, 8000), (8000, 12000)]  # they meet, sharing nothing
+    for weights in blend_weights(plan, 12000):
+        np.testing.assert_array_equal(weights, 1.0)
+    plan = window_plan(10000, 4000, 0)  # the even spread shares one sample
+    total = np.zeros(10000)
+    for (a, b), weights in zip(plan, blend_weights(plan, 10000), strict=True):
+        total[a:b] += weights
+    np.testing.assert_allclose(total, 1.0)
 
 
 def test_window_plan_and_blend_are_a_partition_of_unity():
