@@ -26,11 +26,31 @@ VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
 #: The default before issue 10: lambda 1, the fixed 12 s window, no prior mean, IPOPT's own
 #: refinement and multiplier initialisation, NLP windows of 12 000 samples that overlap by
 #: 1000 (200 s at the benchmark's 5 Hz).
-OLD_WINDOWS = dict(window_samples=12000, overlap_s=200.0, min_overlaps=3)
+_FORMER_WINDOWS = dict(window_samples=12000, overlap_s=200.0, min_overlaps=3)
 PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, kind="none",
-                            min_refinement_steps=1, constr_mult_init_max=1000.0, **OLD_WINDOWS)
+                            min_refinement_steps=1, constr_mult_init_max=1000.0,
+                            **_FORMER_WINDOWS)
 #: Today's default with only the former windows: what the window change alone is worth.
-OLD_WINDOWS = override(OCPConfig(), **OLD_WINDOWS)
+OLD_WINDOWS = override(OCPConfig(), **_FORMER_WINDOWS)
+
+
+def _built_and_solved(rec, config=None):
+    """(estimate, seconds) of the OCP on ``rec``, its NLP built afresh (the cache cleared)."""
+    from inverse_ocp import transcription
+
+    transcription._CACHE.clear()
+    t0 = time.perf_counter()
+    est = ocp(rec, config=config)
+    return est, time.perf_counter() - t0
+
+
+def _scaling_recording(N: int):
+    """The benchmark's N-sample recording: 5 Hz, 1 bpm noise, seed 4 (a coarser simulation
+    step keeps the 200 000-sample input quick to make: RK4 at 50 ms is still accurate to
+    ~1e-7, and only the solver is timed)."""
+    return next(generate(1, seed=4, config=SyntheticConfig(
+        duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0,
+        dt_sim_s=0.05 if N > 50000 else 0.005)))
 
 
 def _row(label, ests, extra=""):
@@ -115,21 +135,15 @@ def _one_size(path: str) -> dict:
 
     from baroreflex.adaptive import choose_window_s
     from baroreflex.recording import read_recording_csv
-    from inverse_ocp import transcription
 
     rec = read_recording_csv(path)
     N = len(rec)
     times, previous, choice = [], [], []
     for _ in range(3 if N <= 30000 else 1):
-        transcription._CACHE.clear()  # build + solve, every run
-        t0 = time.perf_counter()
-        est = ocp(rec)
-        times.append(time.perf_counter() - t0)
+        est, seconds = _built_and_solved(rec)  # build + solve, every run
+        times.append(seconds)
         if N <= 30000:  # the previous default in the same process: lambda 1, 12 s window
-            transcription._CACHE.clear()
-            t0 = time.perf_counter()
-            ocp(rec, config=PREVIOUS_DEFAULT)
-            previous.append(time.perf_counter() - t0)
+            previous.append(_built_and_solved(rec, PREVIOUS_DEFAULT)[1])
         t0 = time.perf_counter()
         choose_window_s(rec.H, float(rec.t[1] - rec.t[0]))
         choice.append(time.perf_counter() - t0)
@@ -156,11 +170,7 @@ def scaling(sizes):
           f"{'ratio':>6} {'choice ms':>9} {'lambda':>7}")
     with tempfile.TemporaryDirectory() as tmp:
         for N in sizes:
-            # a coarser simulation step keeps the 200 000-sample input quick to make
-            # (RK4 at 50 ms is still accurate to ~1e-7; only the solver is timed here)
-            rec = next(generate(1, seed=4, config=SyntheticConfig(
-                duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0,
-                dt_sim_s=0.05 if N > 50000 else 0.005)))
+            rec = _scaling_recording(N)
             path = f"{tmp}/n{N}.csv"
             write_recording_csv(rec, path)
             out = subprocess.run([sys.executable, "-m", "comparisons.bench_ocp", "--one-size",
@@ -177,10 +187,7 @@ def growth(small: int, large: int, rounds: int):
     """Cost growth from ``small`` to ``large`` samples (us per sample, large / small), in
     paired rounds: each round times both sizes back to back, so a slow spell of the machine
     moves both (the per-size table above times each size in its own process, minutes apart)."""
-    from inverse_ocp import transcription
-
-    recs = {N: next(generate(1, seed=4, config=SyntheticConfig(
-        duration_s=(N - 1) / 5.0, fs_hz=5.0, noise_bpm=1.0))) for N in (small, large)}
+    recs = {N: _scaling_recording(N) for N in (small, large)}
     configs = {"default": OCPConfig(), "old windows": OLD_WINDOWS, "previous": PREVIOUS_DEFAULT}
     print(f"\nCost growth {small} -> {large} samples (5 Hz, 1 bpm noise; the whole estimate; "
           f"{rounds} paired rounds; 1.00 = linear); 'old windows' = the default with the "
@@ -188,12 +195,7 @@ def growth(small: int, large: int, rounds: int):
     ratios = {label: [] for label in configs}
     for _ in range(rounds):
         for label, cfg in configs.items():
-            seconds = {}
-            for N, rec in recs.items():
-                transcription._CACHE.clear()
-                t0 = time.perf_counter()
-                ocp(rec, config=cfg)
-                seconds[N] = (time.perf_counter() - t0) / N
+            seconds = {N: _built_and_solved(rec, cfg)[1] / N for N, rec in recs.items()}
             ratios[label].append(seconds[large] / seconds[small])
     for label, r in ratios.items():
         print(f"  {label:11} per round {' '.join(f'{x:.3f}' for x in r)}   median "
@@ -204,7 +206,6 @@ def solver(n):
     """IPOPT's default refinement and multiplier initialisation against the defaults here
     (``SolverOptions``), on the same recordings of every scenario (seed 540)."""
     from baroreflex.synthetic import SCENARIOS, scenario
-    from inverse_ocp import transcription
 
     ipopt_defaults = override(OCPConfig(), min_refinement_steps=1, constr_mult_init_max=1000.0)
     print(f"\nIPOPT options, {n} recordings of 600 s per scenario (seed 540), build + solve; "
@@ -217,10 +218,8 @@ def solver(n):
         for rec in scenario(name, duration_s=600).recordings(n, seed=540):
             out = []
             for k, cfg in enumerate((ipopt_defaults, OCPConfig())):
-                transcription._CACHE.clear()
-                t0 = time.perf_counter()
-                est = ocp(rec, config=cfg)
-                secs[k] += time.perf_counter() - t0
+                est, seconds = _built_and_solved(rec, cfg)
+                secs[k] += seconds
                 iters[k] += est.iterations or 0
                 out.append(est)
             same &= out[0].status == out[1].status
