@@ -146,7 +146,7 @@ def test_windowed_solve_matches_single_window(params, noisy_300s):
 def test_window_overlap_is_a_time_and_windows_grow_with_the_rate():
     w = OCPConfig().windows
     assert w.samples(0.2) == (4000, 300)  # 5 Hz
-    assert w.samples(0.1) == (6000, 600)  # 10 Hz: ten overlaps per window
+    assert w.samples(0.1) == (6000, 600)  # 10 Hz: the largest window holds ten overlaps
     assert w.samples(0.25) == (4000, 240)
     for dt in (0.02, 0.1, 0.2, 1.0):
         window, overlap = w.samples(dt)
