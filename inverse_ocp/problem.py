@@ -14,10 +14,11 @@ sigma while the data term is normalised by sigma^2: measured, one lambda then se
 3 bpm noise alike (``comparisons/bench_ocp.py``);
 w(t) = 0 on samples flagged as artefacts; R is the total variation int |dP_sp/dt| dt
 ("tv", favours piecewise-constant P_sp), the total variation of the slope
-int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), or
-int (dP_sp/dt)^2 dt ("quadratic"); m(t) is a prior mean of P_sp chosen from the data (the
-empirical-Bayes Wiener inverse's band above 0.1 Hz where the noise is white, else 0:
-:mod:`inverse_ocp.prior`).
+int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), their sum
+int |d2P_sp/dt2| dt + (lambda_tv / lambda) int |dP_sp/dt| dt ("tv2+tv":
+ramps, and plateaus held flat where the data allow), or int (dP_sp/dt)^2 dt ("quadratic");
+m(t) is a prior mean of P_sp chosen from the data (the empirical-Bayes Wiener inverse's
+band above 0.1 Hz where the noise is white, else 0: :mod:`inverse_ocp.prior`).
 
 The settings are kept apart the way rockit keeps them apart:
 
@@ -38,13 +39,15 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
+
 from baroreflex.adaptive import WindowChoice, lambda_from_window
 from baroreflex.left_inverse import Margins
 from baroreflex.preprocess import PreprocessConfig
 from inverse_ocp.prior import PriorMean
 
 SCHEMES = ("trapezoidal", "radau")
-REGULARIZERS = ("tv", "tv2", "quadratic")
+REGULARIZERS = ("tv", "tv2", "tv2+tv", "quadratic")
 LOSSES = ("least_squares", "huber")
 LI_CONSTRAINTS = ("bounds", "explicit")
 
@@ -54,7 +57,7 @@ class OCPProblem:
     """What is solved. Every field shapes the NLP.
 
     Attributes:
-        regularizer: R ("tv", "tv2" or "quadratic"; P_sp in mmHg, t in s).
+        regularizer: R ("tv", "tv2", "tv2+tv" or "quadratic"; P_sp in mmHg, t in s).
         loss, huber_delta: data fidelity; Huber threshold in units of sigma.
         margins: eps_sat, eps_deg of A_stab.
         P_min: lower bound on P [mmHg]; None disables it.
@@ -83,10 +86,19 @@ class Weighting:
     """Weights of the objective, passed to the NLP as parameters (no rebuild when they change).
 
     Attributes:
-        lam: lambda, the regulariser weight (R is weighted by lambda / sigma); None chooses
-            it per recording from the data: lambda = lam_ref (w / lam_window_ref_s) ^
-            lam_exponent with w the smoothing window chosen by ``window``
-            (:mod:`baroreflex.adaptive`; constants fitted across the scenario suite).
+        lam: lambda, the weight of the slope's total variation (weighted by lambda / sigma);
+            None chooses it per recording from the data: lambda = lam_ref (w /
+            lam_window_ref_s) ^ lam_exponent with w the smoothing window chosen by
+            ``window`` (:mod:`baroreflex.adaptive`; constants fitted across the scenario
+            suite), times ``tv_lam_factor`` as far as the TV term is on (below).
+        lam_tv: the weight of P_sp's own total variation in "tv2+tv" (weighted by
+            lam_tv / sigma, as lambda); None chooses it from the same window: ``tv_ref``
+            times the ramp rho(w) that rises from 0 at w = ``tv_on_s[0]`` to 1 at
+            ``tv_on_s[1]``, linear in log w. A short window says P_sp moves all the time
+            (Mayer and respiratory bands), where a flat-segment prior damps the
+            oscillations; a long one says ramps and plateaus, where it keeps the plateaus
+            flat that the slope's total variation alone lets wander
+            (``comparisons/bench_scenarios.py``).
         noise_bpm: sigma [bpm]; None estimates it from the data (:mod:`baroreflex.noise`).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
@@ -96,28 +108,52 @@ class Weighting:
     """
 
     lam: float | None = None
+    lam_tv: float | None = None
     noise_bpm: float | None = None
     lam_ref: float = 0.5
     lam_window_ref_s: float = 12.7
     lam_exponent: float = 1.5
+    tv_ref: float = 0.4
+    tv_on_s: tuple[float, float] = (6.4, 12.7)
+    tv_lam_factor: float = 0.5
     window: WindowChoice = field(default_factory=WindowChoice)
     prior: PriorMean = field(default_factory=PriorMean)
 
     def __post_init__(self):
         if self.lam is not None and self.lam < 0:
             raise ValueError("lam must be >= 0 (or None to choose it from the data)")
+        if self.lam_tv is not None and self.lam_tv < 0:
+            raise ValueError("lam_tv must be >= 0 (or None to choose it from the data)")
         if self.noise_bpm is not None and not self.noise_bpm > 0:
             raise ValueError("noise_bpm must be > 0 (or None to estimate it)")
         if not (self.lam_ref > 0 and self.lam_window_ref_s > 0):
             raise ValueError("lam_ref and lam_window_ref_s must be > 0")
+        if not (self.tv_ref >= 0 and 0 < self.tv_lam_factor <= 1):
+            raise ValueError("tv_ref must be >= 0 and tv_lam_factor in (0, 1]")
+        if not (len(self.tv_on_s) == 2 and 0 < self.tv_on_s[0] < self.tv_on_s[1]):
+            raise ValueError("tv_on_s must be two windows [s], 0 < start < end")
 
-    def lambda_for(self, window_s: float, with_mean: bool = False) -> float:
+    def tv_share(self, window_s: float) -> float:
+        """rho(w) in [0, 1]: how far the TV term is on for smoothing window ``window_s`` [s]."""
+        lo, hi = self.tv_on_s
+        return float(np.clip(np.log(window_s / lo) / np.log(hi / lo), 0.0, 1.0))
+
+    def lambda_for(self, window_s: float, with_mean: bool = False,
+                   regularizer: str = "tv2") -> float:
         """The lambda used with smoothing window ``window_s`` [s] (and a prior mean)."""
         if self.lam is not None:
             return self.lam
         lam = lambda_from_window(window_s, self.lam_ref, self.lam_window_ref_s,
                                  self.lam_exponent)
+        if regularizer == "tv2+tv":
+            lam *= 1.0 - (1.0 - self.tv_lam_factor) * self.tv_share(window_s)
         return lam * self.prior.lam_factor if with_mean else lam
+
+    def lambda_tv_for(self, window_s: float) -> float:
+        """The weight of P_sp's total variation in "tv2+tv" for window ``window_s`` [s]."""
+        if self.lam_tv is not None:
+            return self.lam_tv
+        return self.tv_ref * self.tv_share(window_s)
 
 
 @dataclass(frozen=True)
@@ -278,6 +314,13 @@ class OCPConfig:
     @property
     def margins(self) -> Margins:
         return self.problem.margins
+
+    def weights(self, window_s: float, with_mean: bool = False) -> tuple[float, float]:
+        """(lambda, lambda_tv) for smoothing window ``window_s`` [s] (and a prior mean);
+        lambda_tv is 0 unless the regulariser is "tv2+tv"."""
+        reg, wt = self.problem.regularizer, self.weighting
+        lam_tv = wt.lambda_tv_for(window_s) if reg == "tv2+tv" else 0.0
+        return wt.lambda_for(window_s, with_mean, reg), lam_tv
 
     def nlp_key(self) -> tuple:
         """Everything the NLP is built from besides its size and the model parameters."""

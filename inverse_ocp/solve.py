@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -87,7 +88,10 @@ def estimate(
     weights = np.where(artefact | f.despiked, 0.0, 1.0)
     sigma = cfg.weighting.noise_bpm or estimate_noise_bpm(f.H_measured, dt)
     mean, prior = prior_mean(t, f.H_despiked, f.H_measured, sigma, p, cfg.weighting.prior)
-    lam = cfg.weighting.lambda_for(pre.savgol_window_s, with_mean=mean is not None)
+    lam, lam_tv = cfg.weights(pre.savgol_window_s, with_mean=mean is not None)
+    if cfg.problem.regularizer == "tv2+tv" and lam_tv == 0.0:
+        # the same problem; without a weight the TV slacks would be free to grow
+        cfg = replace(cfg, problem=replace(cfg.problem, regularizer="tv2"))
 
     # warm start inside the bounds: P >= P_min, s in A_stab
     P0 = warm["P"] if cfg.problem.P_min is None else np.maximum(warm["P"], cfg.problem.P_min)
@@ -109,14 +113,16 @@ def estimate(
     for (a, b), w in zip(plan, blend_weights(plan, N), strict=True):
         m = None if mean is None else mean[a:b]
         x0 = nlp.initial_guess(H0[a:b], P0[a:b], Psp0[a:b], dt, m)
-        sol = nlp.solve(f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt, x0, m)
+        sol = nlp.solve(f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt, x0, m,
+                        lam_tv / sigma)
         iterations += sol["iterations"]
         statuses.append(sol["return_status"])
         obj["data"] += sol["objective_data"]
         obj["reg"] += sol["objective_reg"]
         for k in keys:
             stitched[k][a:b] += w * sol[k]
-        band.add(nlp, sol, a, b, w, f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt)
+        band.add(nlp, sol, a, b, w, f.H_despiked[a:b], weights[a:b], sigma, lam / sigma, dt,
+                 lam_tv / sigma)
         for k, v in nlp.active_fractions(sol).items():
             active[k] = active.get(k, 0.0) + v * (b - a) / sum(y - x for x, y in plan)
         if not sol["success"]:
@@ -124,6 +130,7 @@ def estimate(
     seconds = time.perf_counter() - start
     extra = {"noise_bpm": sigma, "noise_estimated": cfg.weighting.noise_bpm is None,
              "lam": lam, "lam_chosen_from_data": cfg.weighting.lam is None,
+             "regularizer": cfg.problem.regularizer, "lam_tv": lam_tv,
              "prior_mean": prior,
              "smoothing": smoothing,
              "build_seconds": build_seconds, "nlp_cached": cached, "windows": len(plan),

@@ -5,15 +5,17 @@ Decision variables (scaled to O(1)):
     q = (P - P_sp) / 100 mmHg at every collocation point, so s = sigma(alpha_sp * 100 q) and
         the A_stab bound eps_sat <= s <= 1 - eps_sat is a simple bound on q;
     for "radau" also h, p at the collocation points inside each interval;
-    slacks for the total variation (|dP_sp| <= z) and for the Huber split.
+    slacks for the total variations (|dP_sp| <= z; "tv2+tv" has a pair for the slope changes
+        and one for the steps) and for the Huber split.
 
 Schemes:
     trapezoidal   collocation points = nodes; x_{k+1} - x_k = dt/2 (f_k + f_{k+1})
     radau(d)      d Radau IIA points per interval; the collocation polynomial through the node
                   and the d points matches f at each point; degree 1 is implicit Euler.
 
-The data (H_m, weights), sigma, lambda, dt and the prior mean m of P_sp (the regulariser
-acts on P_sp - m; :mod:`inverse_ocp.prior`) are NLP parameters: one build serves every
+The data (H_m, weights), sigma, lambda, lambda_tv (the weight of the steps in "tv2+tv"), dt
+and the prior mean m of P_sp (the regulariser acts on P_sp - m; :mod:`inverse_ocp.prior`)
+are NLP parameters: one build serves every
 recording (or window) with the same number of samples, structure and model parameters.
 """
 
@@ -73,9 +75,11 @@ class Transcription:
         sizes = {"h": N, "p": N, "q": self.n_coll}
         if self.radau:
             sizes |= {"hc": self.n_coll, "pc": self.n_coll}
-        if cfg.regularizer in ("tv", "tv2"):
+        if cfg.regularizer in ("tv", "tv2", "tv2+tv"):
             n_z = self.n_coll - (1 if cfg.regularizer == "tv" else 2)
             sizes |= {"z_up": n_z, "z_down": n_z}
+        if cfg.regularizer == "tv2+tv":
+            sizes |= {"y_up": self.n_coll - 1, "y_down": self.n_coll - 1}
         if cfg.loss == "huber":
             sizes |= {"v": N, "a": N}
         blocks, start = {}, 0
@@ -93,6 +97,7 @@ class Transcription:
         Hm = ca.MX.sym("H_m", self.N)  # bpm
         w = ca.MX.sym("w", self.N)  # data weights (0 = artefact)
         sigma, lam, dt = ca.MX.sym("sigma"), ca.MX.sym("lambda"), ca.MX.sym("dt")
+        lam_tv = ca.MX.sym("lambda_tv")  # weight of the TV term of "tv2+tv"
         mean = ca.MX.sym("mean", self.n_coll)  # prior mean of P_sp [mmHg]
         h, pn, q = L.take(x, "h"), L.take(x, "p"), L.take(x, "q")
 
@@ -156,13 +161,18 @@ class Transcription:
         # regularisation of P_sp - m along the collocation points (mmHg, s)
         dev = Psp - mean
         dPsp = dev[1:] - dev[:-1]
-        if cfg.regularizer == "tv2":
+        if cfg.regularizer in ("tv2", "tv2+tv"):
             # slope change between consecutive intervals, |d(dP_sp/dt)| summed = TV of slope
             slope = dPsp / spacing
             dslope = slope[1:] - slope[:-1]
             z_up, z_down = L.take(x, "z_up"), L.take(x, "z_down")
             constrain(dslope / SCALE_P - (z_up - z_down), 0.0, 0.0)
             J_reg = lam * SCALE_P * ca.sum1(z_up + z_down)
+            if cfg.regularizer == "tv2+tv":
+                # plus the total variation of P_sp itself: flat where the data allow
+                y_up, y_down = L.take(x, "y_up"), L.take(x, "y_down")
+                constrain(dPsp / SCALE_P - (y_up - y_down), 0.0, 0.0)
+                J_reg = J_reg + lam_tv * SCALE_P * ca.sum1(y_up + y_down)
         elif cfg.regularizer == "tv":
             # dP_sp = z_up - z_down with z_up, z_down >= 0: at the optimum one of them is 0,
             # so sum(z_up + z_down) is the total variation
@@ -173,7 +183,7 @@ class Transcription:
             J_reg = lam * ca.sum1(dPsp**2 / spacing)
 
         self.g_lb, self.g_ub = np.concatenate(lbg), np.concatenate(ubg)
-        nlp = {"x": x, "p": ca.vertcat(Hm, w, sigma, lam, dt, mean), "f": J_data + J_reg,
+        nlp = {"x": x, "p": ca.vertcat(Hm, w, sigma, lam, dt, mean, lam_tv), "f": J_data + J_reg,
                "g": ca.vertcat(*g)}
         opt = self.solver_options
         opts = {
@@ -212,6 +222,8 @@ class Transcription:
             bound(name, P_lo, 400.0 / SCALE_P)
         bound("z_up", 0.0, np.inf)
         bound("z_down", 0.0, np.inf)
+        bound("y_up", 0.0, np.inf)
+        bound("y_down", 0.0, np.inf)
         eps = max(cfg.margins.eps_sat, 1e-9)
         s_lo, s_hi = eps, 1.0 - eps
         if self.scheme.li_constraints == "bounds":
@@ -240,7 +252,10 @@ class Transcription:
         if "z_up" in L.blocks:
             dev = self._at_collocation_points(x0) - self.mean_at_collocation_points(mean)
             step = np.diff(dev) / SCALE_P
-            if self.problem.regularizer == "tv2":
+            if "y_up" in L.blocks:
+                x0[slice(*L.blocks["y_up"])] = np.maximum(step, 0.0) + 1e-6
+                x0[slice(*L.blocks["y_down"])] = np.maximum(-step, 0.0) + 1e-6
+            if self.problem.regularizer in ("tv2", "tv2+tv"):
                 step = np.diff(step / (dt * self._spacing_fraction(step.size)))
             x0[slice(*L.blocks["z_up"])] = np.maximum(step, 0.0) + 1e-6
             x0[slice(*L.blocks["z_down"])] = np.maximum(-step, 0.0) + 1e-6
@@ -273,13 +288,15 @@ class Transcription:
         mean_nodes = np.asarray(mean_nodes, float)
         return self._to_collocation_points(mean_nodes) if self.radau else mean_nodes
 
-    def parameters(self, H_m_bpm, weights, sigma_bpm, lam, dt, mean=None) -> np.ndarray:
-        """The NLP's parameter vector; ``mean`` is the prior mean of P_sp at the nodes."""
+    def parameters(self, H_m_bpm, weights, sigma_bpm, lam, dt, mean=None,
+                   lam_tv=0.0) -> np.ndarray:
+        """The NLP's parameter vector; ``mean`` is the prior mean of P_sp at the nodes,
+        ``lam_tv`` the weight of the TV term of "tv2+tv" (unused by the others)."""
         return np.r_[H_m_bpm, weights, sigma_bpm, lam, dt,
-                     self.mean_at_collocation_points(mean)]
+                     self.mean_at_collocation_points(mean), lam_tv]
 
-    def solve(self, H_m_bpm, weights, sigma_bpm, lam, dt, x0, mean=None) -> dict:
-        par = self.parameters(H_m_bpm, weights, sigma_bpm, lam, dt, mean)
+    def solve(self, H_m_bpm, weights, sigma_bpm, lam, dt, x0, mean=None, lam_tv=0.0) -> dict:
+        par = self.parameters(H_m_bpm, weights, sigma_bpm, lam, dt, mean, lam_tv)
         res = self.solver(x0=x0, p=par, lbx=self.lbx, ubx=self.ubx, lbg=self.g_lb, ubg=self.g_ub)
         stats = self.solver.stats()
         x = np.asarray(res["x"]).ravel()

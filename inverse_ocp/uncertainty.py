@@ -112,10 +112,11 @@ def _mean_differences(mean, order: int, dt: float):
 
 
 def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
-                    tv_smoothing: float, curvature: bool = True):
+                    tv_smoothing: float, curvature: bool = True, lam_tv: float = 0.0):
     """(W, A, active): the Hessian of the Lagrangian / dt over the node variables (with the
     locally quadratic prior), the Jacobian of the dynamics rows, and the indices of the
-    node variables on an active bound. ``lam`` is the NLP's lambda parameter (R's weight)."""
+    node variables on an active bound. ``lam`` is the NLP's lambda parameter (R's weight),
+    ``lam_tv`` its weight of the TV term of "tv2+tv"."""
     N, L = nlp.N, nlp.layout
     x = sol["x"]
     V = np.column_stack([x[slice(*L.blocks[k])] for k in ("h", "p", "q")])  # N x 3
@@ -140,15 +141,16 @@ def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
 
     # the prior, locally quadratic at the solution
     reg = nlp.problem.regularizer
-    order = 2 if reg == "tv2" else 1
-    R = _difference_rows(N, order, dt)
-    d = R @ V.ravel() - _mean_differences(sol.get("mean"), order, dt)
-    if reg == "quadratic":
-        weight = np.full(d.size, 2.0 * lam / dt / dt)  # lam sum dP^2 / dt, / dt
-    else:
-        eps = max(tv_smoothing * float(np.sqrt(np.mean(d**2))), 1e-12)
-        weight = lam / dt / np.maximum(np.abs(d), eps)
-    W = W + R.T @ sparse.diags(weight) @ R
+    terms = {"tv2": ((2, lam),), "tv2+tv": ((2, lam), (1, lam_tv))}.get(reg, ((1, lam),))
+    for order, weight_of_term in terms:
+        R = _difference_rows(N, order, dt)
+        d = R @ V.ravel() - _mean_differences(sol.get("mean"), order, dt)
+        if reg == "quadratic":
+            weight = np.full(d.size, 2.0 * lam / dt / dt)  # lam sum dP^2 / dt, / dt
+        else:
+            eps = max(tv_smoothing * float(np.sqrt(np.mean(d**2))), 1e-12)
+            weight = weight_of_term / dt / np.maximum(np.abs(d), eps)
+        W = W + R.T @ sparse.diags(weight) @ R
 
     # Jacobian of the dynamics rows over the node variables
     rows, cols, vals = [], [], []
@@ -255,13 +257,13 @@ def node_marginals(W, A, active, rho_factor: float = 1e6) -> tuple[np.ndarray, n
 
 
 def laplace_sd(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
-               tv_smoothing: float) -> tuple[np.ndarray, np.ndarray, str]:
+               tv_smoothing: float, lam_tv: float = 0.0) -> tuple[np.ndarray, np.ndarray, str]:
     """(sd_P, sd_Psp, hessian) at the nodes [mmHg] for one solved window. ``hessian`` says
     which Hessian was used: the exact Lagrangian one, or Gauss-Newton (without the
     constraint curvature) where the former is not positive definite on the null space."""
     for curvature, name in ((True, "lagrangian"), (False, "gauss-newton")):
         W, A, active = precision_parts(nlp, sol, H_m, weights, sigma, lam, dt, tv_smoothing,
-                                       curvature)
+                                       curvature, lam_tv)
         try:
             sd_P, sd_Psp = node_marginals(W, A, active)
         except LinAlgError:
@@ -290,7 +292,7 @@ class BandAccumulator:
         self.hessians: list[str] = []
         self.seconds = 0.0
 
-    def add(self, nlp, sol, a, b, blend, H_m, weights, sigma, lam, dt):
+    def add(self, nlp, sol, a, b, blend, H_m, weights, sigma, lam, dt, lam_tv=0.0):
         if self.reason is not None:
             return
         import time
@@ -298,7 +300,7 @@ class BandAccumulator:
         start = time.perf_counter()
         try:
             sd_P, sd_Psp, hessian = laplace_sd(nlp, sol, H_m, weights, sigma, lam, dt,
-                                               self.options.tv_smoothing)
+                                               self.options.tv_smoothing, lam_tv)
         except LinAlgError as err:
             self.reason = str(err)
             return

@@ -209,3 +209,59 @@ def test_optional_boundedness_constraints_hold(params, noisy_300s):
     assert est.ok, est.message
     assert np.abs(np.diff(est.s) / dt).max() <= M * (1 + 1e-6)
     assert np.abs(np.diff(est.Y) / dt).max() <= 1.0 + 1e-6
+
+
+@pytest.fixture(scope="module")
+def short_window(params):
+    """120 samples of a noisy recording and a trapezoidal "tv2+tv" NLP of that size."""
+    from inverse_ocp.problem import OCPProblem, SolverOptions, TranscriptionConfig
+    from inverse_ocp.transcription import Transcription
+
+    rec = next(generate(1, seed=23, config=SyntheticConfig(duration_s=60, fs_hz=5,
+                                                           noise_bpm=1.0)))
+    N, dt = 120, 0.2
+    H_m = rec.H[:N]
+    nlps = {reg: Transcription(N, OCPProblem(regularizer=reg), TranscriptionConfig(),
+                               SolverOptions(), params) for reg in ("tv2", "tv2+tv")}
+    return nlps, H_m, dt
+
+
+def _solve(nlp, H_m, dt, lam, lam_tv=0.0):
+    N = H_m.size
+    x0 = nlp.initial_guess(H_m, np.full(N, 95.0), np.full(N, 95.0), dt)
+    sol = nlp.solve(H_m, np.ones(N), 1.0, lam, dt, x0, lam_tv=lam_tv)
+    assert sol["success"], sol["return_status"]
+    return sol
+
+
+def test_tv2_plus_tv_objective_is_the_two_total_variations(short_window):
+    """At the optimum the slacks are complementary: the regulariser's value is
+    lam sum |d(dP_sp/dt)| + lam_tv sum |dP_sp| over the solution's own P_sp."""
+    nlps, H_m, dt = short_window
+    lam, lam_tv = 0.3, 0.2
+    sol = _solve(nlps["tv2+tv"], H_m, dt, lam, lam_tv)
+    Psp = sol["coll"]["Psp"]
+    steps = np.diff(Psp)
+    expected = lam * np.abs(np.diff(steps / dt)).sum() + lam_tv * np.abs(steps).sum()
+    assert sol["objective_reg"] == pytest.approx(expected, rel=1e-3)
+
+
+def test_tv_term_vanishes_continuously_into_tv2(short_window):
+    """lam_tv -> 0 approaches the "tv2" solution, and a larger lam_tv flattens P_sp."""
+    nlps, H_m, dt = short_window
+    tv2 = _solve(nlps["tv2"], H_m, dt, 0.3)["Psp"]
+    near = _solve(nlps["tv2+tv"], H_m, dt, 0.3, 1e-4)["Psp"]
+    np.testing.assert_allclose(near, tv2, atol=0.05)  # mmHg
+    variation = [np.abs(np.diff(_solve(nlps["tv2+tv"], H_m, dt, 0.3, tv)["Psp"])).sum()
+                 for tv in (1e-4, 0.3, 3.0)]
+    assert variation[0] > variation[1] > variation[2]
+
+
+def test_zero_tv_weight_solves_the_tv2_problem(params, noisy_300s):
+    """lam_tv = 0 is plain "tv2" (estimate switches NLP rather than leave slacks unpriced)."""
+    rec = noisy_300s[0]
+    zero = estimate(rec, params, override(OCPConfig(), lam=0.3, lam_tv=0.0))
+    tv2 = estimate(rec, params, override(OCPConfig(), lam=0.3, regularizer="tv2"))
+    assert zero.ok and tv2.ok
+    assert zero.extra["regularizer"] == "tv2" and zero.extra["lam_tv"] == 0.0
+    np.testing.assert_allclose(zero.Psp, tv2.Psp, atol=1e-9)

@@ -2,6 +2,7 @@
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from baroreflex.config import ConfigError, override
@@ -31,6 +32,7 @@ BUILD_FIELDS = {
 # Fields that are NLP parameters or used outside the NLP: they must reuse the build.
 RUNTIME_FIELDS = {
     "weighting.lam": 0.1,
+    "weighting.lam_tv": 0.2,
     "weighting.noise_bpm": 2.0,
     "windows.window_samples": 20000,
     "acceptance.max_violation_s": 9.0,
@@ -91,3 +93,31 @@ def test_solver_options_are_kept_by_the_build_and_validated():
     assert nlp.solver_options.constr_mult_init_max == 5.0
     with pytest.raises(ValueError, match="min_refinement_steps"):
         override(OCPConfig(), min_refinement_steps=-1)
+
+
+def test_tv_weight_ramps_in_with_the_smoothing_window():
+    """rho(w) rises from 0 at tv_on_s[0] to 1 at tv_on_s[1], linear in log w; lambda_tv =
+    tv_ref rho and lambda shrinks by tv_lam_factor as far as the TV term is on."""
+    from inverse_ocp.problem import Weighting
+
+    wt = Weighting()
+    lo, hi = wt.tv_on_s
+    assert wt.tv_share(lo / 2) == 0.0 and wt.tv_share(hi * 3) == 1.0
+    assert wt.tv_share(np.sqrt(lo * hi)) == pytest.approx(0.5)
+    cfg = override(OCPConfig(), regularizer="tv2+tv")
+    for w in (3.0, np.sqrt(lo * hi), 30.0):
+        lam, lam_tv = cfg.weights(w)
+        lam_tv2, none = override(cfg, regularizer="tv2").weights(w)
+        rho = wt.tv_share(w)
+        assert none == 0.0 and lam_tv == pytest.approx(wt.tv_ref * rho)
+        assert lam == pytest.approx(lam_tv2 * (1 - (1 - wt.tv_lam_factor) * rho))
+    fixed = override(cfg, lam=0.2, lam_tv=0.05)
+    assert fixed.weights(30.0) == (0.2, 0.05)
+
+
+@pytest.mark.parametrize("bad", [dict(lam_tv=-0.1), dict(tv_ref=-1.0),
+                                 dict(tv_lam_factor=0.0), dict(tv_lam_factor=1.5),
+                                 dict(tv_on_s=(10.0, 5.0)), dict(tv_on_s=(0.0, 5.0))])
+def test_invalid_tv_weighting_is_refused(bad):
+    with pytest.raises((ValueError, ConfigError)):
+        override(OCPConfig(), **bad)
