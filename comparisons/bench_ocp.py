@@ -27,7 +27,7 @@ VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
 #: refinement and multiplier initialisation, NLP windows of 12 000 samples that overlap by
 #: 1000 (200 s at the benchmark's 5 Hz).
 _FORMER_WINDOWS = dict(window_samples=12000, overlap_s=200.0, min_overlaps=3)
-PREVIOUS_DEFAULT = override(OCPConfig(), lam=1.0, adaptive=False, kind="none",
+PREVIOUS_DEFAULT = override(OCPConfig(), regularizer="tv2", lam=1.0, adaptive=False, kind="none",
                             min_refinement_steps=1, constr_mult_init_max=1000.0,
                             **_FORMER_WINDOWS)
 #: Today's default with only the former windows: what the window change alone is worth.
@@ -114,11 +114,12 @@ def design(n):
     recs = list(generate(n, seed=3, config=SyntheticConfig(duration_s=600, fs_hz=5,
                                                            noise_bpm=1.0)))
     _header(f"Design choices, {n} recordings, 600 s at 5 Hz, 1 bpm noise")
-    choices = [("trapezoidal, tv2 1 (default)", OCPConfig())]
+    choices = [("trapezoidal, tv2+tv (default)", OCPConfig())]
     base = OCPConfig()
     choices += [(f"radau degree {d}", override(base, scheme="radau", degree=d))
                 for d in (1, 2, 3)]
-    choices += [(f"tv2 lambda {lam:g}", override(OCPConfig(), lam=lam)) for lam in (0.5, 2.0)]
+    choices += [(f"tv2+tv lambda {lam:g}", override(OCPConfig(), lam=lam)) for lam in (0.5, 2.0)]
+    choices += [("tv2 alone (lambda from the data)", override(OCPConfig(), regularizer="tv2"))]
     choices += [(f"tv lambda {lam:g}", override(OCPConfig(), regularizer="tv", lam=lam))
                 for lam in (0.5, 1.0, 2.0)]
     choices += [(f"quadratic lambda {lam:g}", override(base, regularizer="quadratic", lam=lam))

@@ -278,6 +278,7 @@ def _write_outputs(out, recordings, methods, result):
                          f"{_cell(x, 'Psp_nrmse')} |")
     if result.get("scenarios"):
         from comparisons.scenario_study import (
+            ORACLE_LAMBDA_TVS,
             ORACLE_LAMBDAS,
             ORACLE_Q_PSP,
             ORACLE_RESOLUTIONS_HZ,
@@ -290,7 +291,8 @@ def _write_outputs(out, recordings, methods, result):
                   "each chose, mean ± std), and '<method> oracle': the best point of its grid "
                   "scored against the truth per recording (algebraic/static window "
                   f"{', '.join(f'{w:g}' for w in ORACLE_WINDOWS_S)} s; ocp lambda "
-                  f"{', '.join(f'{x:g}' for x in ORACLE_LAMBDAS)}; ukf q_Psp "
+                  f"{', '.join(f'{x:g}' for x in ORACLE_LAMBDAS)} crossed with lambda_tv "
+                  f"{', '.join(f'{x:g}' for x in ORACLE_LAMBDA_TVS)}; ukf q_Psp "
                   f"{', '.join(f'{x:g}' for x in ORACLE_Q_PSP)} mmHg^2/s; wiener spectral "
                   f"resolution {', '.join(f'{x:g}' for x in ORACLE_RESOLUTIONS_HZ)} Hz). "
                   "'<method>@true': estimated with the recording's true (simulated) "

@@ -2,11 +2,11 @@
 
 For each recording of a scenario folder (``baroinv simulate --scenario``) every method runs
 with its defaults (the data-adaptive choices included) and over its oracle grid, a documented
-grid of its one tuning knob scored against the truth; the best grid value's score is the
+grid of its tuning knobs scored against the truth; the best grid point's score is the
 method's "oracle-tuned" score, so the cost of the default is visible:
 
     algebraic, static   Savitzky-Golay window [s]   ORACLE_WINDOWS_S (window.adaptive off)
-    ocp                 lambda                       ORACLE_LAMBDAS
+    ocp                 lambda x lambda_tv           ORACLE_LAMBDAS x ORACLE_LAMBDA_TVS
     ukf                 q_Psp [mmHg^2/s]             ORACLE_Q_PSP
     wiener              spectral resolution [Hz]     ORACLE_RESOLUTIONS_HZ
 
@@ -28,6 +28,8 @@ from baroreflex.parameters import Parameters
 
 ORACLE_WINDOWS_S = (2.0, 3.2, 4.0, 5.0, 6.4, 8.0, 10.0, 12.7, 16.0, 20.0, 25.0, 32.0, 40.0)
 ORACLE_LAMBDAS = (0.01, 0.03, 0.06, 0.1, 0.2, 0.3, 0.6, 1.0, 2.0, 3.0, 6.0)
+#: the weight of P_sp's own total variation ("tv2+tv"; 0 is plain tv2), crossed with lambda
+ORACLE_LAMBDA_TVS = (0.0, 0.1, 0.4)
 ORACLE_Q_PSP = (0.125, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0)
 ORACLE_RESOLUTIONS_HZ = (0.01, 0.02, 0.05, 0.1, 0.2, 0.4)
 #: smo and piisne_amortized have no oracle grid here (the SMO's gains are calibrated across
@@ -43,7 +45,8 @@ def oracle_configs(method: str):
         return [(f"window {w:g} s", override(base, adaptive=False, savgol_window_s=w))
                 for w in ORACLE_WINDOWS_S]
     if method == "ocp":
-        return [(f"lambda {lam:g}", override(base, lam=lam)) for lam in ORACLE_LAMBDAS]
+        return [(f"lambda {lam:g}, lambda_tv {tv:g}", override(base, lam=lam, lam_tv=tv))
+                for lam in ORACLE_LAMBDAS for tv in ORACLE_LAMBDA_TVS]
     if method == "ukf":
         return [(f"q_Psp {q:g}", replace(base, q_Psp=q)) for q in ORACLE_Q_PSP]
     if method == "wiener":

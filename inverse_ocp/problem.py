@@ -15,7 +15,7 @@ sigma while the data term is normalised by sigma^2: measured, one lambda then se
 w(t) = 0 on samples flagged as artefacts; R is the total variation int |dP_sp/dt| dt
 ("tv", favours piecewise-constant P_sp), the total variation of the slope
 int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), their sum
-int |d2P_sp/dt2| dt + (lambda_tv / lambda) int |dP_sp/dt| dt ("tv2+tv":
+int |d2P_sp/dt2| dt + (lambda_tv / lambda) int |dP_sp/dt| dt ("tv2+tv", the default:
 ramps, and plateaus held flat where the data allow), or int (dP_sp/dt)^2 dt ("quadratic");
 m(t) is a prior mean of P_sp chosen from the data (the empirical-Bayes Wiener inverse's
 band above 0.1 Hz where the noise is white, else 0: :mod:`inverse_ocp.prior`).
@@ -64,7 +64,7 @@ class OCPProblem:
         M_sdot [s^-1], M_Ydot [s^-3]: optional bounds on |ds/dt|, |dY/dt|.
     """
 
-    regularizer: str = "tv2"
+    regularizer: str = "tv2+tv"
     loss: str = "least_squares"
     huber_delta: float = 1.345
     margins: Margins = field(default_factory=Margins)

@@ -44,9 +44,13 @@ def test_chosen_values_are_recorded_and_config_fixes_them():
     o = ocp(slow)
     assert o.extra["lam_chosen_from_data"] and o.extra["smoothing"] == sm
     with_mean = o.extra["prior_mean"]["kind"] == "wiener"
-    assert o.extra["lam"] == OCPConfig().weighting.lambda_for(sm["savgol_window_s"], with_mean)
+    lam, lam_tv = OCPConfig().weights(sm["savgol_window_s"], with_mean)
+    assert o.extra["lam"] == lam and o.extra["lam_tv"] == lam_tv
     o2 = ocp(slow)
     assert o2.extra["lam"] == o.extra["lam"]
     np.testing.assert_array_equal(o2.Psp, o.Psp)
     o3 = ocp(slow, config=override(OCPConfig(), lam=0.3))
     assert o3.extra["lam"] == 0.3 and not o3.extra["lam_chosen_from_data"]
+    assert o3.extra["lam_tv"] == lam_tv  # still from the window
+    o4 = ocp(slow, config=override(OCPConfig(), lam=0.3, lam_tv=0.2))
+    assert (o4.extra["lam"], o4.extra["lam_tv"]) == (0.3, 0.2)
