@@ -97,8 +97,10 @@ class Weighting:
             ``tv_on_s[1]``, linear in log w. A short window says P_sp moves all the time
             (Mayer and respiratory bands), where a flat-segment prior damps the
             oscillations; a long one says ramps and plateaus, where it keeps the plateaus
-            flat that the slope's total variation alone lets wander
-            (``comparisons/bench_scenarios.py``).
+            flat that the slope's total variation alone lets wander. On the GCV grid
+            (..., 6.4, 8, 10, 12.7, 16, ... s) it is on from 12.7 s: fast recordings that
+            chose 8 or 10 s lost 11-29 % P_sp SMAPE to it (``comparisons/bench_scenarios.py``;
+            the sweeps are in the README).
         noise_bpm: sigma [bpm]; None estimates it from the data (:mod:`baroreflex.noise`).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
@@ -114,7 +116,7 @@ class Weighting:
     lam_window_ref_s: float = 12.7
     lam_exponent: float = 1.5
     tv_ref: float = 0.4
-    tv_on_s: tuple[float, float] = (6.4, 12.7)
+    tv_on_s: tuple[float, float] = (10.0, 12.7)
     tv_lam_factor: float = 0.5
     window: WindowChoice = field(default_factory=WindowChoice)
     prior: PriorMean = field(default_factory=PriorMean)
