@@ -105,3 +105,22 @@ def test_compare_trajectory_figure_marks_the_events(recs, tmp_path, monkeypatch)
     compare([rec], tmp_path, methods=("algebraic",), jobs=1, progress=False)
     assert seen == [[(60.0, "Valsalva")]]
     assert (tmp_path / f"trajectories_{rec.name}.png").exists()
+
+
+def test_bench_regularizer_seed_ranges_and_paired_ratios():
+    from comparisons.bench_regularizer import parse_seeds, pooled_table, summary_lines
+
+    assert parse_seeds("1400-1402,1500") == [1400, 1401, 1402, 1500]
+    rows = []
+    for seed, (tv2, tv) in {1: (0.004, 0.002), 2: (0.002, 0.003)}.items():
+        for column, value in (("static", 0.008), ("algebraic", 0.005), ("ocp, tv2", tv2),
+                              ("ocp, tv2+tv", tv)):
+            rows.append({"scenario": "slow", "seed": seed, "recording": f"slow_{seed}",
+                         "params": "nominal", "column": column, "ok": True,
+                         "Psp_smape": value, "Psp_nrmse": 5 * value})
+    lines = summary_lines(rows)
+    assert "paired tv2+tv / tv2, slow: mean 1.000, median 1.000, worse by > 10 % on 1 of 2" \
+        in lines
+    assert "above 0.012 on 1 of 2" in lines[0]
+    assert pooled_table(rows)[2] == ("| slow | 0.0080 / 0.0400 | 0.0050 / 0.0250 | "
+                                     "0.0030 / 0.0150 | 0.0025 / 0.0125 | 2 |")
