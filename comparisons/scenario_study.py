@@ -62,7 +62,7 @@ def _scores(est) -> dict:
     for v in VARS:
         for k in ("smape", "nrmse"):
             out[f"{v}_{k}"] = est.metrics[v][k]
-    for key in ("lam", "q_Psp", "noise_bpm"):
+    for key in ("lam", "lam_tv", "q_Psp", "noise_bpm"):
         if key in est.extra:
             out[key] = est.extra[key]
     sm = est.extra.get("smoothing", {})
@@ -107,7 +107,7 @@ def aggregate(rows: list[dict]) -> dict:
             ok = [r for r in rs if not r.get("failed")]
             a = {"n": len(ok), "failed": len(rs) - len(ok)}
             for k in ("P_smape", "P_nrmse", "Psp_smape", "Psp_nrmse", "seconds", "lam",
-                      "q_Psp", "window_s"):
+                      "lam_tv", "q_Psp", "window_s"):
                 x = [r[k] for r in ok if k in r]
                 if x:
                     a[k] = (float(np.mean(x)), float(np.std(x)))
@@ -130,9 +130,12 @@ def table(agg: dict) -> list[str]:
             orc = by_method.get(f"{meth} oracle")
             if orc and "Psp_smape" in a and "Psp_smape" in orc:
                 ratio = f"{a['Psp_smape'][0] / orc['Psp_smape'][0]:.2f}"
-            chosen = next((f"{k} {a[k][0]:.3g} ± {a[k][1]:.2g}" for k in ("lam", "q_Psp",
-                                                                            "window_s")
-                           if k in a and not meth.endswith("oracle")), "-")
+            chosen = "-"
+            if not meth.endswith("oracle"):
+                # the OCP's two weights, else the one knob of the method
+                keys = [k for k in ("lam", "lam_tv") if k in a] or \
+                    [k for k in ("q_Psp", "window_s") if k in a][:1]
+                chosen = ", ".join(f"{k} {a[k][0]:.3g} ± {a[k][1]:.2g}" for k in keys) or "-"
             lines.append(f"| {sc} | {meth} | {cell(a, 'Psp_smape')} | {cell(a, 'Psp_nrmse')} | "
                          f"{cell(a, 'P_smape')} | {cell(a, 'P_nrmse')} | {ratio} | {chosen} | "
                          f"{cell(a, 'seconds', '{:.2f}')} | {a['n']} | {a['failed']} |")

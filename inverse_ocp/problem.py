@@ -100,7 +100,11 @@ class Weighting:
             flat that the slope's total variation alone lets wander. On the GCV grid
             (..., 6.4, 8, 10, 12.7, 16, ... s) it is on from 12.7 s: fast recordings that
             chose 8 or 10 s lost 11-29 % P_sp SMAPE to it (``comparisons/bench_scenarios.py``;
-            the sweeps are in the README).
+            the sweeps are in the README). It is off, whatever the window, where the prior
+            mean m carries more than ``tv_mean_rms_max_mmHg`` RMS: P_sp then oscillates in
+            the Mayer and respiratory bands and is flat nowhere (a fast recording whose GCV
+            window was 12.7 s lost 56 % to it; m's RMS is 0.00-0.11 mmHg on slow, noisy and
+            mismatch recordings, 0.65-2.2 on fast ones).
         noise_bpm: sigma [bpm]; None estimates it from the data (:mod:`baroreflex.noise`).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
@@ -118,6 +122,7 @@ class Weighting:
     tv_ref: float = 0.4
     tv_on_s: tuple[float, float] = (10.0, 12.7)
     tv_lam_factor: float = 0.5
+    tv_mean_rms_max_mmHg: float = 0.3
     window: WindowChoice = field(default_factory=WindowChoice)
     prior: PriorMean = field(default_factory=PriorMean)
 
@@ -130,32 +135,38 @@ class Weighting:
             raise ValueError("noise_bpm must be > 0 (or None to estimate it)")
         if not (self.lam_ref > 0 and self.lam_window_ref_s > 0):
             raise ValueError("lam_ref and lam_window_ref_s must be > 0")
-        if not (self.tv_ref >= 0 and 0 < self.tv_lam_factor <= 1):
-            raise ValueError("tv_ref must be >= 0 and tv_lam_factor in (0, 1]")
+        if not (self.tv_ref >= 0 and 0 < self.tv_lam_factor <= 1
+                and self.tv_mean_rms_max_mmHg >= 0):
+            raise ValueError("tv_ref and tv_mean_rms_max_mmHg must be >= 0 and tv_lam_factor "
+                             "in (0, 1]")
         if not (len(self.tv_on_s) == 2 and 0 < self.tv_on_s[0] < self.tv_on_s[1]):
             raise ValueError("tv_on_s must be two windows [s], 0 < start < end")
 
-    def tv_share(self, window_s: float) -> float:
-        """rho(w) in [0, 1]: how far the TV term is on for smoothing window ``window_s`` [s]."""
+    def tv_share(self, window_s: float, mean_rms_mmHg: float | None = None) -> float:
+        """rho(w) in [0, 1]: how far the TV term is on for smoothing window ``window_s`` [s]
+        and a prior mean of RMS ``mean_rms_mmHg`` [mmHg] (None: no mean)."""
+        if mean_rms_mmHg is not None and mean_rms_mmHg > self.tv_mean_rms_max_mmHg:
+            return 0.0
         lo, hi = self.tv_on_s
         return float(np.clip(np.log(window_s / lo) / np.log(hi / lo), 0.0, 1.0))
 
     def lambda_for(self, window_s: float, with_mean: bool = False,
-                   regularizer: str = "tv2") -> float:
+                   regularizer: str = "tv2", mean_rms_mmHg: float | None = None) -> float:
         """The lambda used with smoothing window ``window_s`` [s] (and a prior mean)."""
         if self.lam is not None:
             return self.lam
         lam = lambda_from_window(window_s, self.lam_ref, self.lam_window_ref_s,
                                  self.lam_exponent)
         if regularizer == "tv2+tv":
-            lam *= 1.0 - (1.0 - self.tv_lam_factor) * self.tv_share(window_s)
+            lam *= 1.0 - (1.0 - self.tv_lam_factor) * self.tv_share(window_s, mean_rms_mmHg)
         return lam * self.prior.lam_factor if with_mean else lam
 
-    def lambda_tv_for(self, window_s: float) -> float:
-        """The weight of P_sp's total variation in "tv2+tv" for window ``window_s`` [s]."""
+    def lambda_tv_for(self, window_s: float, mean_rms_mmHg: float | None = None) -> float:
+        """The weight of P_sp's total variation in "tv2+tv" for window ``window_s`` [s] and
+        a prior mean of RMS ``mean_rms_mmHg`` [mmHg] (None: no mean)."""
         if self.lam_tv is not None:
             return self.lam_tv
-        return self.tv_ref * self.tv_share(window_s)
+        return self.tv_ref * self.tv_share(window_s, mean_rms_mmHg)
 
 
 @dataclass(frozen=True)
@@ -317,12 +328,14 @@ class OCPConfig:
     def margins(self) -> Margins:
         return self.problem.margins
 
-    def weights(self, window_s: float, with_mean: bool = False) -> tuple[float, float]:
-        """(lambda, lambda_tv) for smoothing window ``window_s`` [s] (and a prior mean);
-        lambda_tv is 0 unless the regulariser is "tv2+tv"."""
+    def weights(self, window_s: float, mean_rms_mmHg: float | None = None
+                ) -> tuple[float, float]:
+        """(lambda, lambda_tv) for smoothing window ``window_s`` [s] and a prior mean of RMS
+        ``mean_rms_mmHg`` [mmHg] (None: no mean); lambda_tv is 0 unless the regulariser is
+        "tv2+tv"."""
         reg, wt = self.problem.regularizer, self.weighting
-        lam_tv = wt.lambda_tv_for(window_s) if reg == "tv2+tv" else 0.0
-        return wt.lambda_for(window_s, with_mean, reg), lam_tv
+        lam_tv = wt.lambda_tv_for(window_s, mean_rms_mmHg) if reg == "tv2+tv" else 0.0
+        return wt.lambda_for(window_s, mean_rms_mmHg is not None, reg, mean_rms_mmHg), lam_tv
 
     def nlp_key(self) -> tuple:
         """Everything the NLP is built from besides its size and the model parameters."""

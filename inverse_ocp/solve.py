@@ -88,7 +88,8 @@ def estimate(
     weights = np.where(artefact | f.despiked, 0.0, 1.0)
     sigma = cfg.weighting.noise_bpm or estimate_noise_bpm(f.H_measured, dt)
     mean, prior = prior_mean(t, f.H_despiked, f.H_measured, sigma, p, cfg.weighting.prior)
-    lam, lam_tv = cfg.weights(pre.savgol_window_s, with_mean=mean is not None)
+    lam, lam_tv = cfg.weights(pre.savgol_window_s,
+                              None if mean is None else prior["rms_mmHg"])
     if cfg.problem.regularizer == "tv2+tv" and lam_tv == 0.0:
         # the same problem; without a weight the TV slacks would be free to grow
         cfg = replace(cfg, problem=replace(cfg.problem, regularizer="tv2"))

@@ -43,8 +43,8 @@ def test_chosen_values_are_recorded_and_config_fixes_them():
     assert est2.extra["smoothing"] == {"savgol_window_s": 7.0, "window_chosen_from_data": False}
     o = ocp(slow)
     assert o.extra["lam_chosen_from_data"] and o.extra["smoothing"] == sm
-    with_mean = o.extra["prior_mean"]["kind"] == "wiener"
-    lam, lam_tv = OCPConfig().weights(sm["savgol_window_s"], with_mean)
+    lam, lam_tv = OCPConfig().weights(sm["savgol_window_s"],
+                                      o.extra["prior_mean"].get("rms_mmHg"))
     assert o.extra["lam"] == lam and o.extra["lam_tv"] == lam_tv
     o2 = ocp(slow)
     assert o2.extra["lam"] == o.extra["lam"]

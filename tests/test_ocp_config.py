@@ -115,9 +115,23 @@ def test_tv_weight_ramps_in_with_the_smoothing_window():
     assert fixed.weights(30.0) == (0.2, 0.05)
 
 
+def test_tv_weight_is_off_where_the_prior_mean_oscillates():
+    """A prior mean above tv_mean_rms_max_mmHg RMS turns the TV term off at any window;
+    lambda is then the slope-TV's own (times the mean's factor)."""
+    cfg = override(OCPConfig(), regularizer="tv2+tv")
+    limit = cfg.weighting.tv_mean_rms_max_mmHg
+    tv2 = override(cfg, regularizer="tv2")
+    assert cfg.weights(30.0, limit * 2) == (tv2.weights(30.0, limit * 2)[0], 0.0)
+    lam, lam_tv = cfg.weights(30.0, limit / 2)
+    assert lam_tv == cfg.weighting.tv_ref
+    assert lam == pytest.approx(tv2.weights(30.0, limit / 2)[0] * cfg.weighting.tv_lam_factor)
+    assert cfg.weights(30.0, limit / 2)[0] > cfg.weights(30.0)[0]  # the mean's lambda factor
+
+
 @pytest.mark.parametrize("bad", [dict(lam_tv=-0.1), dict(tv_ref=-1.0),
                                  dict(tv_lam_factor=0.0), dict(tv_lam_factor=1.5),
-                                 dict(tv_on_s=(10.0, 5.0)), dict(tv_on_s=(0.0, 5.0))])
+                                 dict(tv_on_s=(10.0, 5.0)), dict(tv_on_s=(0.0, 5.0)),
+                                 dict(tv_mean_rms_max_mmHg=-0.1)])
 def test_invalid_tv_weighting_is_refused(bad):
     with pytest.raises((ValueError, ConfigError)):
         override(OCPConfig(), **bad)
