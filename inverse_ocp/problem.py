@@ -150,16 +150,17 @@ class Weighting:
         lo, hi = self.tv_on_s
         return float(np.clip(np.log(window_s / lo) / np.log(hi / lo), 0.0, 1.0))
 
-    def lambda_for(self, window_s: float, with_mean: bool = False,
-                   regularizer: str = "tv2", mean_rms_mmHg: float | None = None) -> float:
-        """The lambda used with smoothing window ``window_s`` [s] (and a prior mean)."""
+    def lambda_for(self, window_s: float, mean_rms_mmHg: float | None = None,
+                   with_tv: bool = False) -> float:
+        """The lambda used with smoothing window ``window_s`` [s], a prior mean of RMS
+        ``mean_rms_mmHg`` [mmHg] (None: no mean), beside the TV term when ``with_tv``."""
         if self.lam is not None:
             return self.lam
         lam = lambda_from_window(window_s, self.lam_ref, self.lam_window_ref_s,
                                  self.lam_exponent)
-        if regularizer == "tv2+tv":
+        if with_tv:
             lam *= 1.0 - (1.0 - self.tv_lam_factor) * self.tv_share(window_s, mean_rms_mmHg)
-        return lam * self.prior.lam_factor if with_mean else lam
+        return lam if mean_rms_mmHg is None else lam * self.prior.lam_factor
 
     def lambda_tv_for(self, window_s: float, mean_rms_mmHg: float | None = None) -> float:
         """The weight of P_sp's total variation in "tv2+tv" for window ``window_s`` [s] and
@@ -333,9 +334,9 @@ class OCPConfig:
         """(lambda, lambda_tv) for smoothing window ``window_s`` [s] and a prior mean of RMS
         ``mean_rms_mmHg`` [mmHg] (None: no mean); lambda_tv is 0 unless the regulariser is
         "tv2+tv"."""
-        reg, wt = self.problem.regularizer, self.weighting
-        lam_tv = wt.lambda_tv_for(window_s, mean_rms_mmHg) if reg == "tv2+tv" else 0.0
-        return wt.lambda_for(window_s, mean_rms_mmHg is not None, reg, mean_rms_mmHg), lam_tv
+        wt, with_tv = self.weighting, self.problem.regularizer == "tv2+tv"
+        lam_tv = wt.lambda_tv_for(window_s, mean_rms_mmHg) if with_tv else 0.0
+        return wt.lambda_for(window_s, mean_rms_mmHg, with_tv), lam_tv
 
     def nlp_key(self) -> tuple:
         """Everything the NLP is built from besides its size and the model parameters."""
