@@ -146,7 +146,7 @@ def precision_parts(nlp: Transcription, sol: dict, H_m, weights, sigma, lam, dt,
         R = _difference_rows(N, order, dt)
         d = R @ V.ravel() - _mean_differences(sol.get("mean"), order, dt)
         if reg == "quadratic":
-            weight = np.full(d.size, 2.0 * lam / dt / dt)  # lam sum dP^2 / dt, / dt
+            weight = np.full(d.size, 2.0 * weight_of_term / dt / dt)  # lam sum dP^2 / dt, / dt
         else:
             eps = max(tv_smoothing * float(np.sqrt(np.mean(d**2))), 1e-12)
             weight = weight_of_term / dt / np.maximum(np.abs(d), eps)
