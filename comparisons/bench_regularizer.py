@@ -87,31 +87,32 @@ def pooled_table(rows) -> list[str]:
     return lines
 
 
-def per_seed(rows, sc, column, key, tag="nominal") -> dict[int, float]:
+def per_seed(groups, sc, column, key, tag="nominal") -> dict[int, float]:
+    """{seed: mean of ``key``} over one (scenario, parameters, column) group of ``_groups``."""
     d = defaultdict(list)
-    for r in _groups(rows)[(sc, tag, column)]:
+    for r in groups[(sc, tag, column)]:
         d[r["seed"]].append(r[key])
     return {s: float(np.mean(v)) for s, v in sorted(d.items())}
 
 
 def summary_lines(rows) -> list[str]:
     """Per-seed ranges of the issue's criteria and the paired default / tv2 ratios."""
-    out = []
+    out, g = [], _groups(rows)
     for sc in ("slow", "beats"):
-        v = per_seed(rows, sc, "ocp, tv2+tv", "Psp_nrmse")
+        v = per_seed(g, sc, "ocp, tv2+tv", "Psp_nrmse")
         if v:
             out.append(f"{sc}: OCP P_sp NRMSE per seed {min(v.values()):.4f}-"
                        f"{max(v.values()):.4f}, above 0.012 on {sum(x > 0.012 for x in v.values())}"
                        f" of {len(v)}")
-    o = per_seed(rows, "fast", "ocp, tv2+tv", "Psp_smape")
-    s = per_seed(rows, "fast", "static", "Psp_smape")
+    o = per_seed(g, "fast", "ocp, tv2+tv", "Psp_smape")
+    s = per_seed(g, "fast", "static", "Psp_smape")
     if o:
         ratio = [o[k] / s[k] for k in o]
         out.append(f"fast: OCP / static P_sp SMAPE per seed {min(ratio):.2f}-{max(ratio):.2f}, "
                    f"above 0.5 on {sum(x > 0.5 for x in ratio)} of {len(ratio)}")
     for col in ("static", "algebraic", "ocp, tv2+tv"):
-        mt = per_seed(rows, "mismatch", col, "Psp_smape", "true")
-        sl = per_seed(rows, "slow", col, "Psp_smape")
+        mt = per_seed(g, "mismatch", col, "Psp_smape", "true")
+        sl = per_seed(g, "slow", col, "Psp_smape")
         if mt and sl:
             out.append(f"mismatch with the true parameters / slow, {col}: "
                        f"{np.mean(list(mt.values())) / np.mean(list(sl.values())):.3f}")
