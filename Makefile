@@ -23,10 +23,10 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(PY) -m comparisons.bench_algebraic
-	$(PY) -m comparisons.bench_ocp
-	$(PY) -m comparisons.bench_piisne
-	$(PY) -m comparisons.bench_scenarios
+	$(PY) -m baroinv.comparisons.bench.algebraic
+	$(PY) -m baroinv.comparisons.bench.ocp
+	$(PY) -m baroinv.comparisons.bench.piisne
+	$(PY) -m baroinv.comparisons.bench.scenarios
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache

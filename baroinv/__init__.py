@@ -8,8 +8,8 @@ The Python API, for notebooks; the ``baroinv`` command line calls the same funct
     est = baroinv.estimate(rec, method="ocp")
     print(est.status, est.message)
     df = est.to_frame()                  # pandas, indexed by t [s]
-    fig = est.plot(recording=rec)        # inline in a notebook
-    est.save("results")                  # <name>.csv + <name>.json
+    fig = baroinv.plot(est, recording=rec)   # inline in a notebook
+    baroinv.save(est, "results")             # <name>.csv + <name>.json
 
 Units: t in s, heart rate in bpm, pressures in mmHg. Heavy libraries (CasADi, PyTorch, Dask,
 matplotlib) load only when a function needs them.
@@ -17,31 +17,60 @@ matplotlib) load only when a function needs them.
 
 from __future__ import annotations
 
-from baroreflex.calibration import Calibration
-from baroreflex.estimate import Estimate, Flag, Status
-from baroreflex.estimate import read_estimate as load_estimate
-from baroreflex.left_inverse import Margins
-from baroreflex.methods import Method
-from baroreflex.methods import register as register_method
-from baroreflex.methods import unregister as unregister_method
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording, RecordingError
+from pathlib import Path as _Path
+
+# One installed name (pyproject.toml maps baroreflex/, inverse_ocp/, neural/ and comparisons/
+# to baroinv.baroreflex, baroinv.inverse_ocp, ...). An installed wheel holds them inside this
+# package; in a source checkout they sit beside it, so the checkout's root joins the search
+# path of this package and a checkout always runs as itself.
+_CHECKOUT = _Path(__file__).resolve().parent.parent
+if (_CHECKOUT / "pyproject.toml").is_file() and (_CHECKOUT / "baroreflex").is_dir():
+    __path__.append(str(_CHECKOUT))
+
+from baroinv.baroreflex.data.recording import Recording, RecordingError
+from baroinv.baroreflex.estimators.registry import Method
+from baroinv.baroreflex.estimators.registry import register as register_method
+from baroinv.baroreflex.estimators.registry import unregister as unregister_method
+from baroinv.baroreflex.estimators.result import Estimate, Flag, Status
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.run.calibration import Calibration
+from baroinv.baroreflex.run.estimate_files import read_estimate as load_estimate
 
 __version__ = "0.2.0"
 
 __all__ = [
     "Calibration", "Estimate", "Flag", "Margins", "Method", "Parameters", "Recording",
     "RecordingError", "Status", "PIISNE", "__version__", "calibrate", "check", "compare",
-    "estimate", "ingest", "load_estimate", "methods", "read_recording", "register_method",
+    "estimate", "ingest", "load_estimate", "methods", "plot", "read_recording", "register_method",
+    "save",
     "simulate", "stability", "train", "unregister_method", "validate_bp",
 ]
 
 
 def methods() -> list[str]:
     """Names of the registered estimators (``method=`` of :func:`estimate`)."""
-    from baroreflex import methods as registry
+    from baroinv.baroreflex.estimators import registry
 
     return registry.names()
+
+
+def save(est: Estimate, outdir, name: str | None = None):
+    """Write ``est`` as ``<outdir>/<name>.csv`` and ``<name>.json``, as the CLI does (``name``
+    defaults to the recording's). Returns the two paths."""
+    from baroinv.baroreflex.run.estimate_files import save_estimate
+
+    return save_estimate(est, outdir, name)
+
+
+def plot(est, *, recording: Recording | None = None, ax=None, events=None):
+    """Figure of H, P, P_sp and s for one estimate or a list of them (with ``recording``'s
+    measured H and truth where it has them); ``ax``: four axes to draw into. Returns the
+    figure and never changes the matplotlib backend, so it shows inline in a notebook."""
+    from baroinv.baroreflex.run.plotting import plot_estimates
+
+    ests = list(est) if isinstance(est, list | tuple) else [est]
+    return plot_estimates(ests, recording, axes=ax, interactive=ax is None, events=events)
 
 
 def read_recording(source, *, name: str | None = None) -> Recording:
@@ -52,7 +81,7 @@ def read_recording(source, *, name: str | None = None) -> Recording:
     """
     import os
 
-    from baroreflex.recording import read_recording_csv
+    from baroinv.baroreflex.data.recording import read_recording_csv
 
     if isinstance(source, str | os.PathLike):
         return read_recording_csv(source, name=name)
@@ -74,10 +103,10 @@ def simulate(n: int = 1, *, seed: int = 0, params: Parameters | None = None,
              progress: bool = False, **options) -> list[Recording]:
     """``n`` synthetic recordings with ground truth P and Psp (paper VIII.C generator).
 
-    ``options`` are fields of :class:`baroreflex.synthetic.SyntheticConfig`, e.g.
+    ``options`` are fields of :class:`baroinv.baroreflex.data.synthetic.SyntheticConfig`, e.g.
     ``duration_s=600, fs_hz=5, noise_bpm=1.0, beats=True``.
     """
-    from baroreflex.synthetic import SyntheticConfig, generate
+    from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
     cfg = SyntheticConfig(**options)
     bar = None
@@ -97,7 +126,7 @@ def calibrate(recording: Recording, mode: str = "rest", *, params: Parameters | 
     """Per-recording H0 / DeltaV: ``mode`` "rest" (no reference) or "bp" (``reference`` =
     (t [s], P [mmHg]) cuff readings, else the recording's P over the first ``window_s``).
     Returns the calibrated parameters and a report."""
-    from baroreflex.calibration import calibrate as _calibrate
+    from baroinv.baroreflex.run.calibration import calibrate as _calibrate
 
     return _calibrate(recording, params or Parameters(), Calibration(mode, window_s),
                       reference=reference)
@@ -119,8 +148,8 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
     Returns an :class:`Estimate`; failure is data: ``est.status`` is ``Status.FAILED`` and
     ``est.message`` says why.
     """
-    from baroreflex.config import override
-    from baroreflex.pipeline import build_config, estimate_recording
+    from baroinv.baroreflex.config import override
+    from baroinv.baroreflex.run.pipeline import build_config, estimate_recording
 
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
@@ -138,9 +167,9 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
 
 def check(recording, *, params: Parameters | None = None, margins: Margins | None = None):
     """The left-invertibility report (C_LI, A_stab) of a recording's filtered heart rate."""
-    from baroreflex.algebraic_inverse import AlgebraicConfig
-    from baroreflex.left_inverse import admissibility_report
-    from baroreflex.preprocess import filter_heart_rate
+    from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig
+    from baroinv.baroreflex.estimators.preprocess import filter_heart_rate
+    from baroinv.baroreflex.model.left_inverse import admissibility_report
 
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
@@ -152,8 +181,8 @@ def check(recording, *, params: Parameters | None = None, margins: Margins | Non
 def ingest(source, *, fs: float = 5.0) -> list[tuple[Recording, dict]]:
     """Real recordings (LabChart, CRSIDLab, WFDB, Empatica, beat CSVs: a file or a folder) ->
     (Recording on a uniform ``fs`` [Hz] grid, extraction report) pairs."""
-    from baroreflex.ingest import ingest as _ingest
-    from baroreflex.readers import read_sources
+    from baroinv.baroreflex.data.readers import read_sources
+    from baroinv.baroreflex.run.ingest import ingest as _ingest
 
     return [_ingest(raw, fs) for raw in read_sources(source)]
 
@@ -161,10 +190,10 @@ def ingest(source, *, fs: float = 5.0) -> list[tuple[Recording, dict]]:
 def train(recordings, *, params: Parameters | None = None, progress: bool = True,
           **config_overrides):
     """A PIISNE trained on ``recordings`` (``config_overrides``: fields of
-    ``neural.train.PIISNEConfig``); pass it as ``method=`` to :func:`estimate`."""
-    from baroreflex.config import override
-    from neural.estimator import PIISNE
-    from neural.train import PIISNEConfig
+    ``baroinv.neural.train.PIISNEConfig``); pass it as ``method=`` to :func:`estimate`."""
+    from baroinv.baroreflex.config import override
+    from baroinv.neural.estimator import PIISNE
+    from baroinv.neural.train import PIISNEConfig
 
     cfg = override(PIISNEConfig(), **config_overrides)
     return PIISNE(cfg, params).fit(list(recordings), progress=progress)
@@ -173,7 +202,7 @@ def train(recordings, *, params: Parameters | None = None, progress: bool = True
 def compare(recordings, out, *, methods=None, params: Parameters | None = None, **options):
     """Every method on the same recordings, with a report in ``out`` (``baroinv compare``).
     Returns the aggregated result."""
-    from comparisons import benchmark
+    from baroinv.comparisons.studies import benchmark
 
     kwargs = {"methods": methods} if methods is not None else {}
     return benchmark.compare(list(recordings), out, params=params, **kwargs, **options)
@@ -181,21 +210,21 @@ def compare(recordings, out, *, methods=None, params: Parameters | None = None, 
 
 def validate_bp(recordings, out, *, method: str = "ocp", **options):
     """P against measured MAP after calibration (``baroinv validate-bp``)."""
-    from comparisons.validate_bp import validate
+    from baroinv.comparisons.studies.validate_bp import validate
 
     return validate(list(recordings), out, method=method, **options)
 
 
 def stability(out, *, params: Parameters | None = None, **options):
     """The stability-constant study (``baroinv stability``): sweep, sensitivity, checks."""
-    from comparisons.stability_study import StudyConfig, run
+    from baroinv.comparisons.studies.stability_study import StudyConfig, run
 
     return run(out, StudyConfig(**options), params or Parameters())
 
 
 def __getattr__(name):
     if name == "PIISNE":  # imports PyTorch, so only on first use
-        from neural.estimator import PIISNE
+        from baroinv.neural.estimator import PIISNE
 
         return PIISNE
     raise AttributeError(f"module 'baroinv' has no attribute {name!r}")

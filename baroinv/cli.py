@@ -13,14 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from baroinv import __version__
-from baroreflex import methods
-from baroreflex.batch import (
-    BatchError,
-    default_jobs,
-    interrupt_on_sigterm,
-    run_batch,
-)
-from baroreflex.config import (
+from baroinv.baroreflex.config import (
     ConfigError,
     check_sections,
     from_mapping,
@@ -28,9 +21,16 @@ from baroreflex.config import (
     load_toml,
     table_with,
 )
-from baroreflex.parameters import Parameters
-from baroreflex.pipeline import solve_file
-from baroreflex.recording import RecordingError, read_recording_csv
+from baroinv.baroreflex.data.recording import RecordingError, read_recording_csv
+from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.run.batch import (
+    BatchError,
+    default_jobs,
+    interrupt_on_sigterm,
+    run_batch,
+)
+from baroinv.baroreflex.run.pipeline import solve_file
 
 EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
 
@@ -100,7 +100,7 @@ def method_config(method: str, config: dict, params: Parameters | None = None):
 
 
 def check_margins(cfg, params: Parameters, where: str) -> None:
-    from baroreflex.left_inverse import empty_A_stab_problems
+    from baroinv.baroreflex.model.left_inverse import empty_A_stab_problems
 
     problems = empty_A_stab_problems(cfg, params)
     if problems:
@@ -113,9 +113,9 @@ def check_margins(cfg, params: Parameters, where: str) -> None:
 def cmd_simulate(args) -> int:
     from tqdm import tqdm
 
-    from baroreflex.atomic import write_text_atomic
-    from baroreflex.recording import write_recording_csv
-    from baroreflex.synthetic import SyntheticConfig, generate, scenario
+    from baroinv.baroreflex.data.atomic import write_text_atomic
+    from baroinv.baroreflex.data.recording import write_recording_csv
+    from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate, scenario
 
     config = load_config(args.config)
     params = params_from(config)
@@ -142,7 +142,7 @@ def cmd_simulate(args) -> int:
             write_recording_csv(rec, out / f"{rec.name}.csv")
             entries.append({"name": rec.name, **rec.metadata})
     manifest = {
-        "generator": "baroreflex.synthetic",
+        "generator": "baroinv.baroreflex.data.synthetic",
         "scenario": args.scenario,
         "n": args.n,
         "seed": args.seed,
@@ -159,9 +159,9 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_check(args) -> int:
-    from baroreflex.left_inverse import admissibility_report
-    from baroreflex.preprocess import filter_heart_rate
-    from baroreflex.segments import MIN_SEGMENT_SAMPLES, split_at_gaps
+    from baroinv.baroreflex.estimators.preprocess import filter_heart_rate
+    from baroinv.baroreflex.model.left_inverse import admissibility_report
+    from baroinv.baroreflex.run.segments import MIN_SEGMENT_SAMPLES, split_at_gaps
 
     config = load_config(args.config)
     params = params_from(config)
@@ -199,7 +199,7 @@ def cmd_check(args) -> int:
 
 def check_weights(path) -> None:
     """Fail once, clearly, before any work (and any output) when a checkpoint is unusable."""
-    from neural.checkpoint import CheckpointError, load_checkpoint
+    from baroinv.neural.checkpoint import CheckpointError, load_checkpoint
 
     try:
         load_checkpoint(path)
@@ -258,8 +258,8 @@ def cmd_solve(args) -> int:
 def _check_piisne_weights(method_table: dict, params: Parameters, calibrated: bool) -> None:
     """Load the checkpoint once (the shipped amortized one without --weights) and refuse,
     before the batch, [params] outside an amortized network's training prior."""
-    from neural.checkpoint import CheckpointError
-    from neural.solve import PIISNESolveConfig, check_weights, load_cached, weights_path
+    from baroinv.neural.checkpoint import CheckpointError
+    from baroinv.neural.solve import PIISNESolveConfig, check_weights, load_cached, weights_path
 
     cfg = from_mapping(PIISNESolveConfig, method_table, "[piisne] ")
     try:
@@ -280,9 +280,9 @@ def cmd_ingest(args) -> int:
     for s in args.sources:
         if not Path(s).exists():
             raise CLIError(f"{s}: no such file or folder")
-    from baroreflex.ingest import ingest_file, report_table
-    from baroreflex.readers import list_sources
-    from baroreflex.readers.table import parse_column_mapping
+    from baroinv.baroreflex.data.readers import list_sources
+    from baroinv.baroreflex.data.readers.table import parse_column_mapping
+    from baroinv.baroreflex.run.ingest import ingest_file, report_table
 
     try:
         columns = parse_column_mapping(args.columns)
@@ -303,8 +303,8 @@ def cmd_ingest(args) -> int:
 
 
 def cmd_validate_bp(args) -> int:
-    from baroreflex.events import events_path, read_events_csv
-    from comparisons.validate_bp import validate
+    from baroinv.baroreflex.data.events import events_path, read_events_csv
+    from baroinv.comparisons.studies.validate_bp import validate
 
     config = load_config(args.config)
     recs = []
@@ -324,10 +324,10 @@ def cmd_validate_bp(args) -> int:
 
 
 def cmd_phases(args) -> int:
-    from baroreflex.calibration import Calibration
-    from baroreflex.events import events_path, read_events_csv
-    from baroreflex.pipeline import estimate_recording
-    from comparisons.phases import study
+    from baroinv.baroreflex.data.events import events_path, read_events_csv
+    from baroinv.baroreflex.run.calibration import Calibration
+    from baroinv.baroreflex.run.pipeline import estimate_recording
+    from baroinv.comparisons.studies.phases import study
 
     config = load_config(args.config)
     params = params_from(config)
@@ -354,7 +354,7 @@ def cmd_phases(args) -> int:
 
 
 def cmd_smo_calibrate(args) -> int:
-    from comparisons.smo import calibrate_gains, save_gains
+    from baroinv.baroreflex.estimators.smo import calibrate_gains, save_gains
 
     config = load_config(args.config)
     recs = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
@@ -381,7 +381,7 @@ def _band_option(p) -> None:
 
 
 def cmd_compare(args) -> int:
-    from comparisons.benchmark import ABLATION, METHODS, compare
+    from baroinv.comparisons.studies.benchmark import ABLATION, METHODS, compare
 
     methods = tuple(m.strip() for m in args.methods.split(","))
     unknown = set(methods) - set(METHODS) - {ABLATION}
@@ -389,7 +389,7 @@ def cmd_compare(args) -> int:
         raise CLIError(f"--methods: unknown method(s) {', '.join(sorted(unknown))}")
     if args.weights and "piisne" in methods:
         check_weights(args.weights)
-    from comparisons.scenario_study import attach_manifest
+    from baroinv.comparisons.studies.scenario_study import attach_manifest
 
     config = load_config(args.config)
     paths = collect_inputs(args.inputs)
@@ -410,8 +410,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_train(args) -> int:
-    from neural.estimator import PIISNE
-    from neural.train import PIISNEConfig, TrainingCollapsed
+    from baroinv.neural.estimator import PIISNE
+    from baroinv.neural.train import PIISNEConfig, TrainingCollapsed
 
     config = load_config(args.config)
     params = params_from(config)
@@ -453,8 +453,8 @@ def cmd_train(args) -> int:
 def cmd_train_amortized(args) -> int:
     from dataclasses import replace
 
-    from neural.amortized import AmortizedPIISNE
-    from neural.windowed_train import AmortizedConfig, train_amortized
+    from baroinv.neural.amortized import AmortizedPIISNE
+    from baroinv.neural.windowed_train import AmortizedConfig, train_amortized
 
     config = load_config(args.config)
     cfg = from_mapping(AmortizedConfig, dict(config.get("amortized_train", {})),
@@ -485,8 +485,8 @@ def _plain(cfg) -> dict:
 
 
 def cmd_cross_eval(args) -> int:
-    from comparisons.cross_eval import cross_eval
-    from neural.train import PIISNEConfig
+    from baroinv.comparisons.studies.cross_eval import cross_eval
+    from baroinv.neural.train import PIISNEConfig
 
     config = load_config(args.config)
     params = params_from(config)
@@ -533,9 +533,9 @@ def cmd_cross_eval(args) -> int:
 def cmd_stability(args) -> int:
     import time
 
-    from baroreflex.atomic import write_text_atomic
-    from baroreflex.stability import Bounds
-    from comparisons.stability_study import StudyConfig, run, summary_text
+    from baroinv.baroreflex.data.atomic import write_text_atomic
+    from baroinv.baroreflex.model.stability import Bounds
+    from baroinv.comparisons.studies.stability_study import StudyConfig, run, summary_text
 
     config = load_config(args.config)
     params = params_from(config)
@@ -564,7 +564,7 @@ def _inputs(p, help_text: str = "recording CSVs or folders"):
 
 def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
     """Options shared by several commands, defined once (argparse parents)."""
-    from baroreflex.plotting import FORMATS
+    from baroinv.baroreflex.run.plotting import FORMATS
 
     progress = argparse.ArgumentParser(add_help=False)
     progress.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -578,7 +578,7 @@ def _parent_parsers() -> dict[str, argparse.ArgumentParser]:
 
 
 def _scenario_names() -> dict[str, str]:
-    from baroreflex.synthetic import SCENARIOS
+    from baroinv.baroreflex.data.synthetic import SCENARIOS
 
     return {name: f"{name}: {cls.summary}".replace("%", "%%") for name, cls in SCENARIOS.items()}
 
@@ -602,7 +602,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--scenario", choices=list(_scenario_names()),
-                   help="a scenario class (baroreflex.synthetic) instead of the paper's "
+                   help="a scenario class (baroinv.baroreflex.data.synthetic) instead of the "
+                   "paper's "
                    "generator: " + "; ".join(_scenario_names().values()))
     p.add_argument("--duration", type=float, help="seconds (default 1000; scenarios 600)")
     p.add_argument("--fs", type=float, help="output rate in Hz (default 10; scenarios 5)")
@@ -790,10 +791,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def claim_output(args):
-    """The command's output, checked and locked for the run (``baroreflex.outputs``): never
+    """The command's output, checked and locked for the run (``baroinv.baroreflex.run.outputs``):
+    never
     an input (recordings, config, weights, gains, cuff file), never an existing file where a
     folder is meant, refused while another run writes it."""
-    from baroreflex.outputs import claim_output_dir, claim_output_file
+    from baroinv.baroreflex.run.outputs import claim_output_dir, claim_output_file
 
     kind = getattr(args, "out_kind", None)
     if kind is None:
@@ -805,12 +807,12 @@ def claim_output(args):
 
 
 def main(argv=None) -> int:
-    from baroreflex.outputs import OutputError
+    from baroinv.baroreflex.run.outputs import OutputError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     interrupt_on_sigterm()
-    from baroreflex.plotting import set_default_format
+    from baroinv.baroreflex.run.plotting import set_default_format
 
     set_default_format(getattr(args, "format", None))
     try:

@@ -8,8 +8,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from baroinv.baroreflex.data.paths import shared_data_dir
 from baroinv.cli import main as cli
-from baroreflex.data_paths import shared_data_dir
 
 OUT = Path("demo-output")
 

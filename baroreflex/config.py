@@ -36,7 +36,7 @@ import typing
 from collections.abc import Iterable
 from pathlib import Path
 
-from baroreflex.messages import one_line
+from baroinv.baroreflex.messages import one_line
 
 
 class ConfigError(ValueError):

@@ -5,9 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from baroreflex.left_inverse import Margins, runs
-from baroreflex.parameters import Parameters
+from baroinv.baroreflex.model.left_inverse import Margins, runs
+from baroinv.baroreflex.model.parameters import Parameters
 
 
 @dataclass(frozen=True)

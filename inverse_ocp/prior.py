@@ -4,8 +4,10 @@ The OCP's regulariser is R(P_sp - m), the total variation of the slope of the se
 deviation from a prior mean m [mmHg]. With m = 0 (the paper's problem) the prior favours
 ramps and plateaus, which is right for slow set-point changes and damps oscillations: on
 recordings with Mayer waves and respiratory sinus arrhythmia most of the OCP's error is in
-the respiratory band (``python -m comparisons.wiener_reference``). The Wiener inverse of the
-linearised model (:mod:`baroreflex.wiener_inverse`), whose set-point spectrum is estimated
+the respiratory band (``python -m baroinv.comparisons.studies.wiener_reference``). The Wiener
+inverse of the
+linearised model (:mod:`baroinv.baroreflex.estimators.wiener`), whose set-point spectrum is
+estimated
 from the same heart rate, keeps those bands; it is worse below them, where slow bumps take
 the model far from its operating point. So m is that filter's estimate above
 ``cutoff_hz``,
@@ -28,11 +30,12 @@ without a mean at 1.5 (1.41 at 2).
 The Wiener filter assumes white noise. Heart rate held over each beat has correlated error,
 which the filter passes as set-point power (seed 580 ``beats``: error RMS 0.7 mmHg above
 0.5 Hz against the OCP's 0.01), so ``kind = "auto"`` uses m only where the noise's colour
-(:func:`baroreflex.noise.residual_lag1`) says it is white, and where the recording's mean
+(:func:`baroinv.baroreflex.estimators.noise.residual_lag1`) says it is white, and where the
+recording's mean
 heart rate is an equilibrium of the parameters (else the linearisation describes nothing).
 Constants chosen on seeds 530 and 560 (fast, slow, noisy; the over-subtraction also on 120 s
 and 240 s fast recordings of seeds 700/710) and checked on others
-(``comparisons/bench_scenarios.py``); see the README's scenario tables.
+(``comparisons/bench/scenarios.py``); see the README's scenario tables.
 """
 
 from __future__ import annotations
@@ -40,10 +43,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from baroreflex.noise import held_over_beats, residual_lag1
-from baroreflex.parameters import Parameters
-from baroreflex.wiener_inverse import SETPOINT_RANGE, deconvolve, linearise, operating_setpoint
+from baroinv.baroreflex.estimators.noise import held_over_beats, residual_lag1
+from baroinv.baroreflex.estimators.wiener import (
+    SETPOINT_RANGE,
+    deconvolve,
+    linearise,
+    operating_setpoint,
+)
+from baroinv.baroreflex.model.parameters import Parameters
 
 KINDS = ("auto", "wiener", "none")
 
@@ -58,7 +65,8 @@ class PriorMean:
         cutoff_hz: f_c [Hz], where the mean hands over from the OCP's own prior to the filter.
         lam_factor: lambda's factor when a mean is used (and lambda is chosen from the data).
         smoothing_hz, resolution_hz: the Wiener filter's spectral estimate
-            (:func:`baroreflex.wiener_inverse.spectrum_estimate`): the heart rate's power is
+            (:func:`baroinv.baroreflex.estimators.wiener.spectrum_estimate`): the heart rate's
+            power is
             averaged over ``resolution_hz`` (0.01 Hz) where its average over
             ``smoothing_hz`` (0.1 Hz, the gate) clears the noise (``gate_sigmas``), and is
             zero elsewhere. Set-point oscillations are narrow-band (the Mayer and
@@ -81,7 +89,7 @@ class PriorMean:
             and 0.00540). From 300 s on, 0.01 Hz governs.
         gate_sigmas: the gate passes a band whose ``smoothing_hz`` average exceeds
             1 + 5.5 / sqrt(k) times the noise's power over the average's k bins
-            (:func:`baroreflex.wiener_inverse.spectrum_estimate`; 3.9 standard errors of
+            (:func:`baroinv.baroreflex.estimators.wiener.spectrum_estimate`; 3.9 standard errors of
             that average under noise alone): 1.50 on a 600 s recording, 2.1 at 120 s, 2.6
             at 60 s. None (from Python; TOML has no null) gates at ``oversubtract`` (3)
             instead, as before this rule, which withheld every band whose signal is below

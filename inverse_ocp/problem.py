@@ -11,14 +11,14 @@
 rho is least squares or Huber; sigma [bpm] is the noise level of H, estimated from the data;
 the regulariser carries lambda / sigma because the best total-variation weight grows like
 sigma while the data term is normalised by sigma^2: measured, one lambda then serves 1 and
-3 bpm noise alike (``comparisons/bench_ocp.py``);
+3 bpm noise alike (``comparisons/bench/ocp.py``);
 w(t) = 0 on samples flagged as artefacts; R is the total variation int |dP_sp/dt| dt
 ("tv", favours piecewise-constant P_sp), the total variation of the slope
 int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), their sum
 int |d2P_sp/dt2| dt + (lambda_tv / lambda) int |dP_sp/dt| dt ("tv2+tv", the default:
 ramps, and plateaus held flat where the data allow), or int (dP_sp/dt)^2 dt ("quadratic");
 m(t) is a prior mean of P_sp chosen from the data (the empirical-Bayes Wiener inverse's
-band above 0.1 Hz where the noise is white, else 0: :mod:`inverse_ocp.prior`).
+band above 0.1 Hz where the noise is white, else 0: :mod:`baroinv.inverse_ocp.prior`).
 
 The settings are kept apart the way rockit keeps them apart:
 
@@ -40,11 +40,10 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-
-from baroreflex.adaptive import WindowChoice, lambda_from_window
-from baroreflex.left_inverse import Margins
-from baroreflex.preprocess import PreprocessConfig
-from inverse_ocp.prior import PriorMean
+from baroinv.baroreflex.estimators.adaptive import WindowChoice, lambda_from_window
+from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.inverse_ocp.prior import PriorMean
 
 SCHEMES = ("trapezoidal", "radau")
 REGULARIZERS = ("tv", "tv2", "tv2+tv", "quadratic")
@@ -89,7 +88,8 @@ class Weighting:
         lam: lambda, the weight of the slope's total variation (weighted by lambda / sigma);
             None chooses it per recording from the data: lambda = lam_ref (w /
             lam_window_ref_s) ^ lam_exponent with w the smoothing window chosen by
-            ``window`` (:mod:`baroreflex.adaptive`; constants fitted across the scenario
+            ``window`` (:mod:`baroinv.baroreflex.estimators.adaptive`; constants fitted across the
+            scenario
             suite), times ``tv_lam_factor`` as far as the TV term is on (below).
         lam_tv: the weight of P_sp's own total variation in "tv2+tv" (weighted by
             lam_tv / sigma, as lambda); None chooses it from the same window: ``tv_ref``
@@ -99,17 +99,18 @@ class Weighting:
             oscillations; a long one says ramps and plateaus, where it keeps the plateaus
             flat that the slope's total variation alone lets wander. On the GCV grid
             (..., 6.4, 8, 10, 12.7, 16, ... s) it is on from 12.7 s: fast recordings that
-            chose 8 or 10 s lost 11-29 % P_sp SMAPE to it (``comparisons/bench_scenarios.py``;
+            chose 8 or 10 s lost 11-29 % P_sp SMAPE to it (``comparisons/bench/scenarios.py``;
             the sweeps are in the README). It is off, whatever the window, where the prior
             mean m carries more than ``tv_mean_rms_max_mmHg`` RMS: P_sp then oscillates in
             the Mayer and respiratory bands and is flat nowhere (a fast recording whose GCV
             window was 12.7 s lost 56 % to it; m's RMS is 0.00-0.11 mmHg on slow, noisy and
             mismatch recordings, 0.65-2.2 on fast ones).
-        noise_bpm: sigma [bpm]; None estimates it from the data (:mod:`baroreflex.noise`).
+        noise_bpm: sigma [bpm]; None estimates it from the data
+        (:mod:`baroinv.baroreflex.estimators.noise`).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
         prior: the prior mean m of P_sp the regulariser is centred on, R(P_sp - m)
-            (:mod:`inverse_ocp.prior`); when one is used and ``lam`` is None, lambda is
+            (:mod:`baroinv.inverse_ocp.prior`); when one is used and ``lam`` is None, lambda is
             multiplied by ``prior.lam_factor``.
     """
 
@@ -172,7 +173,7 @@ class Weighting:
 
 @dataclass(frozen=True)
 class TranscriptionConfig:
-    """How the problem becomes an NLP. Defaults chosen by ``comparisons/bench_ocp.py``.
+    """How the problem becomes an NLP. Defaults chosen by ``comparisons/bench/ocp.py``.
 
     Attributes:
         scheme, degree: collocation ("trapezoidal", or "radau" of degree 1-3).
@@ -204,7 +205,7 @@ class SolverOptions:
     runs only when its residual asks for it, and the constraint multipliers start at zero
     instead of a least-squares estimate (one factorisation fewer; the warm start is the
     algebraic inverse). Same iterates and estimates on the scenario suite, about 15 % less
-    time (``comparisons/bench_ocp.py --sections solver``)."""
+    time (``comparisons/bench/ocp.py --sections solver``)."""
 
     max_iter: int = 200
     tol: float = 1e-8
@@ -228,7 +229,7 @@ class WindowConfig:
         window_samples: the most samples one NLP holds. IPOPT takes more iterations on a
             longer window (22 at 3000 samples, 25 at 10 667, 29 at 30 000 on the same
             recording), so a long recording is cheapest per sample in windows of a few
-            thousand (``comparisons/bench_ocp.py --sections scaling``).
+            thousand (``comparisons/bench/ocp.py --sections scaling``).
         overlap_s: the time [s] neighbouring windows share. A window's edge moves the
             estimate over a time set by the dynamics and the regulariser, not over a number
             of samples: 60 s keeps the windowed P_sp within 3.3 % of the estimation error's
@@ -281,14 +282,14 @@ class AcceptanceRules:
 
 @dataclass(frozen=True)
 class BandOptions:
-    """The central credible band of P and P_sp (:mod:`inverse_ocp.uncertainty`).
+    """The central credible band of P and P_sp (:mod:`baroinv.inverse_ocp.uncertainty`).
 
     Attributes:
         level: probability of the central band (0.9); 0 turns bands off.
         scale: calibration factor on the Laplace standard deviation, fitted on simulated
             recordings (4 x 600 s per scenario slow/fast/beats/noisy and seed 600, 601: the
             factor keeping every scenario's 90 % coverage furthest inside [0.85, 0.95]) and
-            validated on held-out seeds 700, 701, 800, 801 (``comparisons/bench_bands.py``).
+            validated on held-out seeds 700, 701, 800, 801 (``comparisons/bench/bands.py``).
             It covers what the Laplace spread does not see: the regularisation bias on fast
             set-point changes, and the prior mean's own error (it is taken as known).
         tv_smoothing: eps of the locally quadratic TV / TV2 prior, as a multiple of the RMS
@@ -312,7 +313,8 @@ class OCPConfig:
 
     In TOML: ``[ocp.problem]``, ``[ocp.problem.margins]``, ``[ocp.weighting]``,
     ``[ocp.transcription]``, ``[ocp.solver]``, ``[ocp.windows]``, ``[ocp.acceptance]``,
-    ``[ocp.preprocess]``, ``[ocp.band]``. From Python, :func:`baroreflex.config.override`
+    ``[ocp.preprocess]``, ``[ocp.band]``. From Python,
+    :func:`baroinv.baroreflex.config.override`
     sets a field by its own name, e.g. ``override(OCPConfig(), lam=0.1)``.
     """
 

@@ -6,9 +6,10 @@
        written, and the message names the condition and the time ranges); shorter runs and
        despiked samples are artefacts, given zero data weight, and flagged;
     3. sigma, the noise level of H, estimated from the data when not given
-       (:mod:`baroreflex.noise`: blind to the physiological bands, sees beat quantisation);
-    4. the prior mean of P_sp (:mod:`inverse_ocp.prior`) and lambda chosen from the data
-       unless given (:class:`inverse_ocp.problem.Weighting`);
+       (:mod:`baroinv.baroreflex.estimators.noise`: blind to the physiological bands, sees beat
+       quantisation);
+    4. the prior mean of P_sp (:mod:`baroinv.inverse_ocp.prior`) and lambda chosen from the data
+       unless given (:class:`baroinv.inverse_ocp.problem.Weighting`);
        warm start from the algebraic inverse; IPOPT with exact Hessian; long recordings in
        overlapping windows of one reused NLP;
     5. post-solve checks: IPOPT's status, and runs where the fit misses the data by more
@@ -21,28 +22,27 @@ import time
 from dataclasses import replace
 
 import numpy as np
-
-from baroreflex.adaptive import adaptive_preprocess
-from baroreflex.algebraic_inverse import invert
-from baroreflex.estimate import (
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.adaptive import adaptive_preprocess
+from baroinv.baroreflex.estimators.algebraic import invert
+from baroinv.baroreflex.estimators.finish import finish_estimate
+from baroinv.baroreflex.estimators.noise import estimate_noise_bpm
+from baroinv.baroreflex.estimators.preprocess import filter_heart_rate
+from baroinv.baroreflex.estimators.result import (
     FLAG_DESPIKED,
     FLAG_OUTSIDE_A_STAB,
     FLAG_OUTSIDE_CLI,
     Estimate,
     failed_estimate,
-    finish_estimate,
 )
-from baroreflex.left_inverse import D_range_on_curve, admissibility_of
-from baroreflex.noise import estimate_noise_bpm
-from baroreflex.parameters import Parameters
-from baroreflex.preprocess import filter_heart_rate
-from baroreflex.recording import Recording
-from inverse_ocp.diagnostics import data_violations, misfit_runs
-from inverse_ocp.prior import prior_mean
-from inverse_ocp.problem import OCPConfig
-from inverse_ocp.transcription import transcription_for
-from inverse_ocp.uncertainty import BandAccumulator
-from inverse_ocp.windows import blend_weights, window_plan
+from baroinv.baroreflex.model.left_inverse import D_range_on_curve, admissibility_of
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.inverse_ocp.diagnostics import data_violations, misfit_runs
+from baroinv.inverse_ocp.prior import prior_mean
+from baroinv.inverse_ocp.problem import OCPConfig
+from baroinv.inverse_ocp.transcription import transcription_for
+from baroinv.inverse_ocp.uncertainty import BandAccumulator
+from baroinv.inverse_ocp.windows import blend_weights, window_plan
 
 METHOD = "ocp"
 

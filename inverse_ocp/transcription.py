@@ -14,7 +14,7 @@ Schemes:
                   and the d points matches f at each point; degree 1 is implicit Euler.
 
 The data (H_m, weights), sigma, lambda, lambda_tv (the weight of the steps in "tv2+tv"), dt
-and the prior mean m of P_sp (the regulariser acts on P_sp - m; :mod:`inverse_ocp.prior`)
+and the prior mean m of P_sp (the regulariser acts on P_sp - m; :mod:`baroinv.inverse_ocp.prior`)
 are NLP parameters: one build serves every
 recording (or window) with the same number of samples, structure and model parameters.
 """
@@ -25,13 +25,12 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-
-from baroreflex.left_inverse import D as D_of
-from baroreflex.left_inverse import Y_of, admissible_s_interval
-from baroreflex.model import baroreflex_activation, logit, rates
-from baroreflex.parameters import Parameters
-from baroreflex.units import PLAUSIBLE_HR_BPM, bpm_to_hz
-from inverse_ocp.problem import OCPProblem, SolverOptions, TranscriptionConfig
+from baroinv.baroreflex.model.equations import baroreflex_activation, logit, rates
+from baroinv.baroreflex.model.left_inverse import D as D_of
+from baroinv.baroreflex.model.left_inverse import Y_of, admissible_s_interval
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.model.units import PLAUSIBLE_HR_BPM, bpm_to_hz
+from baroinv.inverse_ocp.problem import OCPProblem, SolverOptions, TranscriptionConfig
 
 SCALE_H = 100.0  # bpm
 SCALE_P = 100.0  # mmHg
@@ -199,7 +198,7 @@ class Transcription:
         }
         self.solver = ca.nlpsol("inverse_ocp", "ipopt", nlp, opts)
         #: (x, p) -> (f, g): the NLP's objective and constraint rows, for checks of the
-        #: Laplace bands (:mod:`inverse_ocp.uncertainty`) against finite differences
+        #: Laplace bands (:mod:`baroinv.inverse_ocp.uncertainty`) against finite differences
         self.objective_and_constraints = ca.Function("f_g", [x, nlp["p"]],
                                                      [nlp["f"], nlp["g"]])
         self.expressions = ca.Function("expressions", [x, nlp["p"]],

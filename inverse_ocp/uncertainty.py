@@ -24,7 +24,7 @@ locally quadratic majoriser at v* (the iteratively-reweighted-least-squares surr
 lambda / max(|d*_k|, eps) on each slope change, eps = ``tv_smoothing`` x RMS(d*)
 (the RMS slope change of the solution itself, so eps has the units and scale of the data).
 The resulting spread is multiplied by ``scale`` (a calibration factor fitted on simulations,
-:mod:`comparisons.bench_bands`) before the Gaussian quantile is applied.
+:mod:`baroinv.comparisons.bench.bands`) before the Gaussian quantile is applied.
 
 Only the trapezoidal scheme with least-squares data (the defaults) is supported; any other
 transcription returns None and the estimate says that it carries no band.
@@ -34,13 +34,12 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+from baroinv.baroreflex.model.equations import rates
+from baroinv.baroreflex.model.units import bpm_to_hz
+from baroinv.inverse_ocp.transcription import SCALE_H, SCALE_P, Transcription
 from scipy import sparse
 from scipy.linalg import LinAlgError, cholesky_banded
 from scipy.stats import norm
-
-from baroreflex.model import rates
-from baroreflex.units import bpm_to_hz
-from inverse_ocp.transcription import SCALE_H, SCALE_P, Transcription
 
 #: upper bandwidth of the banded precision with (h, p, q) per node and a 3-node prior stencil
 BANDWIDTH = 8
@@ -311,7 +310,7 @@ class BandAccumulator:
 
     def attach(self, est, recording, P_min: float | None) -> None:
         """Put the band into ``est.bands`` and its summary into ``est.extra["band"]``."""
-        from baroreflex.bands import band_summary
+        from baroinv.baroreflex.estimators.bands import band_summary
 
         if self.reason is not None:
             if self.reason != "off":

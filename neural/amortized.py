@@ -1,4 +1,5 @@
-"""Amortized PIISNE as an estimator: trained once on simulations (``neural.windowed_train``),
+"""Amortized PIISNE as an estimator: trained once on simulations
+(``baroinv.neural.windowed_train``),
 applied to any recording with any parameters inside its training prior, without training.
 
     estimate(recording, params) -> Estimate      (t on the network's 5 Hz grid)
@@ -8,7 +9,7 @@ outside the prior are refused (``ParameterPrior.check``), never extrapolated. Sa
 quasi-static s of the input heart rate falls outside the training band [0.05, 0.95] (the
 truth's band in every training draw) are counted in ``frac_input_outside_training_band``
 and make the status "success_with_flags"; so does a recording whose context (noise level,
-band powers, noise colour: ``neural.context``) lies outside the range the training set
+band powers, noise colour: ``baroinv.neural.context``) lies outside the range the training set
 covered (the network then sees the nearest trained value).
 """
 
@@ -18,18 +19,18 @@ import time
 
 import numpy as np
 import torch
-
-from baroreflex.estimate import Estimate, Status, finish_estimate
-from baroreflex.left_inverse import Margins
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording
-from neural import losses as L
-from neural.amortized_checkpoint import load_amortized, save_amortized
-from neural.context import UNITS, context_report, in_units
-from neural.prior import ParameterPrior
-from neural.train import pick_device
-from neural.windowed import TorchParams, WindowedNet, conditioning, features, to_physical
-from neural.windowed_data import input_preprocessing, smoothed_input
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.finish import finish_estimate
+from baroinv.baroreflex.estimators.result import Estimate, Status
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural import losses as L
+from baroinv.neural.amortized_checkpoint import load_amortized, save_amortized
+from baroinv.neural.context import UNITS, context_report, in_units
+from baroinv.neural.prior import ParameterPrior
+from baroinv.neural.train import pick_device
+from baroinv.neural.windowed import TorchParams, WindowedNet, conditioning, features, to_physical
+from baroinv.neural.windowed_data import input_preprocessing, smoothed_input
 
 METHOD = "piisne"
 KIND = "amortized"
@@ -37,7 +38,7 @@ TRAINING_S_BAND = (0.05, 0.95)
 
 
 class AmortizedPIISNE:
-    """A trained :class:`~neural.windowed.WindowedNet` and the prior it was trained on."""
+    """A trained :class:`~baroinv.neural.windowed.WindowedNet` and the prior it was trained on."""
 
     def __init__(self, net: WindowedNet, prior: ParameterPrior, config: dict | None = None,
                  info: dict | None = None, margins: Margins | None = None):
@@ -87,7 +88,7 @@ class AmortizedPIISNE:
         return np.clip(context, rng["low"], rng["high"]) if rng else context
 
     def context_outside_training(self, context) -> list[str]:
-        """Which of a recording's context values (``neural.context``) lie outside the range
+        """Which of a recording's context values (``baroinv.neural.context``) lie outside the range
         seen in training, as readable notes (empty when inside, or for a network without
         context)."""
         rng = self.info.get("context_range")

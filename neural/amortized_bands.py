@@ -1,8 +1,9 @@
 """Credible bands of the amortized PIISNE: split-conformal with a locally adaptive scale
-(:mod:`baroreflex.conformal`: scores |error| / u, u from the recording's noise level, the
+(:mod:`baroinv.baroreflex.estimators.conformal`: scores |error| / u, u from the recording's noise
+level, the
 local slope of the estimate and the noise's colour from the network's context).
 
-Calibration (``python -m comparisons.bench_conformal_bands --method piisne_amortized
+Calibration (``python -m baroinv.comparisons.bench.conformal_bands --method piisne_amortized
 --calibrate``): 6 recordings of 600 s per scenario (slow, fast, beats, noisy, mismatch with
 its true parameters; seeds 900, 901), every scenario weighted equally. Held-out coverage is
 printed by the same script without ``--calibrate`` (seeds 910, 911).
@@ -10,7 +11,11 @@ printed by the same script without ``--calibrate`` (seeds 910, 911).
 
 from __future__ import annotations
 
-from baroreflex.conformal import ConformalBand, ConformalTable, attach_conformal_band
+from baroinv.baroreflex.estimators.conformal import (
+    ConformalBand,
+    ConformalTable,
+    attach_conformal_band,
+)
 
 __all__ = ["ConformalBand", "TABLE", "attach_band", "score_quantiles"]
 

@@ -1,10 +1,10 @@
 """Checkpoint of the amortized network: one file with the kind, architecture, weights, the
 parameter prior it was trained on, the preprocessing, the training config and a summary.
 
-Same container as the faithful checkpoint (``neural.checkpoint``: ``format``
+Same container as the faithful checkpoint (``baroinv.neural.checkpoint``: ``format``
 "baroinv-piisne", saved atomically, loaded with ``weights_only=True``) with ``kind``
 "amortized" and its own ``version``; loading checks all of it and fails with
-:class:`~neural.checkpoint.CheckpointError` naming the file and the problem.
+:class:`~baroinv.neural.checkpoint.CheckpointError` naming the file and the problem.
 """
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from baroreflex.atomic import atomic_path
-from neural.checkpoint import FORMAT, KIND_AMORTIZED, CheckpointError, read_blob
-from neural.prior import ParameterPrior
-from neural.windowed import WindowedNet
+from baroinv.baroreflex.data.atomic import atomic_path
+from baroinv.neural.checkpoint import FORMAT, KIND_AMORTIZED, CheckpointError, read_blob
+from baroinv.neural.prior import ParameterPrior
+from baroinv.neural.windowed import WindowedNet
 
 VERSION = 1
 SHIPPED_NAME = "amortized.pt"
@@ -24,7 +24,7 @@ SHIPPED_NAME = "amortized.pt"
 
 def shipped_weights() -> Path:
     """The checkpoint that ships inside the package (``neural/weights/amortized.pt``)."""
-    return Path(str(resources.files("neural") / "weights" / SHIPPED_NAME))
+    return Path(str(resources.files("baroinv.neural") / "weights" / SHIPPED_NAME))
 
 
 def save_amortized(path, net: WindowedNet, prior: ParameterPrior, preprocess: dict,

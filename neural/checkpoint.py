@@ -13,16 +13,15 @@ import os
 from pathlib import Path
 
 import torch
-
-from baroreflex.atomic import atomic_path
-from baroreflex.parameters import Parameters
-from neural.inputs import Normalisation
-from neural.network import LAYERS, PIISNENet
+from baroinv.baroreflex.data.atomic import atomic_path
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural.inputs import Normalisation
+from baroinv.neural.network import LAYERS, PIISNENet
 
 FORMAT = "baroinv-piisne"
 VERSION = 1
 #: ``kind`` of a checkpoint: "faithful" (this module; older files carry no kind) or
-#: "amortized" (``neural.amortized_checkpoint``).
+#: "amortized" (``baroinv.neural.amortized_checkpoint``).
 KIND_FAITHFUL, KIND_AMORTIZED = "faithful", "amortized"
 
 
@@ -32,8 +31,8 @@ class CheckpointError(ValueError):
 
 def _check_config(path, config) -> None:
     """The training config stored in a checkpoint must be a valid ``PIISNEConfig``."""
-    from baroreflex.config import ConfigError, from_mapping
-    from neural.train import PIISNEConfig
+    from baroinv.baroreflex.config import ConfigError, from_mapping
+    from baroinv.neural.train import PIISNEConfig
 
     if not isinstance(config, dict):
         raise CheckpointError(f"{path}: holds no training config (a checkpoint records the "

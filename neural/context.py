@@ -8,7 +8,8 @@ pass some of the noise on every recording (on slow ones its error was mostly abo
 twice the OCP's there). So, beside the parameters, the network is conditioned (FiLM) on
 four numbers computed once from the whole recording:
 
-    c_noise = log(sigma_hat / 1 bpm) / 2     sigma_hat: ``baroreflex.noise`` of the
+    c_noise = log(sigma_hat / 1 bpm) / 2     sigma_hat: ``baroinv.baroreflex.estimators.noise`` of
+    the
                                              resampled, unsmoothed heart rate
     c_mayer = log(rms_0.04-0.15 Hz / 1 bpm) / 2    band RMS of the network's smoothed
     c_resp  = log(rms_0.15-0.50 Hz / 1 bpm) / 2    input H_in (linear trend removed)
@@ -29,8 +30,7 @@ noise, slow and fast set-point classes, beat-quantised heart rate).
 from __future__ import annotations
 
 import numpy as np
-
-from baroreflex.noise import estimate_noise_bpm, residual_lag1
+from baroinv.baroreflex.estimators.noise import estimate_noise_bpm, residual_lag1
 
 N_CONTEXT = 4
 NAMES = ("noise", "mayer_band", "respiratory_band", "noise_color")

@@ -14,16 +14,16 @@ import time
 
 import numpy as np
 import torch
-
-from baroreflex.estimate import Estimate, finish_estimate
-from baroreflex.left_inverse import Margins
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording
-from neural import losses as L
-from neural.checkpoint import load_checkpoint, save_checkpoint
-from neural.inputs import make_inputs
-from neural.network import to_physical
-from neural.train import PIISNEConfig, fit_network, pick_device
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.finish import finish_estimate
+from baroinv.baroreflex.estimators.result import Estimate
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural import losses as L
+from baroinv.neural.checkpoint import load_checkpoint, save_checkpoint
+from baroinv.neural.inputs import make_inputs
+from baroinv.neural.network import to_physical
+from baroinv.neural.train import PIISNEConfig, fit_network, pick_device
 
 METHOD = "piisne"
 
@@ -56,7 +56,7 @@ class PIISNE:
 
     @classmethod
     def load(cls, path, device: str = "auto") -> PIISNE:
-        from baroreflex.config import from_mapping
+        from baroinv.baroreflex.config import from_mapping
 
         ck = load_checkpoint(path, pick_device(device))
         self = cls(from_mapping(PIISNEConfig, ck["config"]), ck["params"])

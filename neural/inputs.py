@@ -2,7 +2,7 @@
 
     h_norm = (H_f - H_mean) / H_std, H_f the heart rate low-passed by the shared
              preprocessing with a ``filter_window_s`` Savitzky-Golay window (the cut-off
-             of h_norm matters most: measured in ``comparisons/bench_piisne.py``)
+             of h_norm matters most: measured in ``comparisons/bench/piisne.py``)
     t_norm = (t - t_start) / t_span of the training window ("normalised" time input), or 0
              for every sample ("none": the amortised mode, see estimator.py)
     dh_norm/dt by finite differences (numpy.gradient) of the filtered signal
@@ -13,9 +13,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-
-from baroreflex.preprocess import PreprocessConfig, filter_heart_rate
-from baroreflex.recording import Recording
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.preprocess import PreprocessConfig, filter_heart_rate
 
 
 @dataclass(frozen=True)

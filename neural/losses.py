@@ -24,11 +24,10 @@ import math
 
 import torch
 import torch.nn.functional as F
-
-from baroreflex.left_inverse import D as D_of
-from baroreflex.left_inverse import Y_of
-from baroreflex.model import baroreflex_activation, rates
-from baroreflex.parameters import Parameters
+from baroinv.baroreflex.model.equations import baroreflex_activation, rates
+from baroinv.baroreflex.model.left_inverse import D as D_of
+from baroinv.baroreflex.model.left_inverse import Y_of
+from baroinv.baroreflex.model.parameters import Parameters
 
 
 def loss_data(H_hat, H):

@@ -7,7 +7,7 @@ alpha), and a draw is kept only if |D| along the model's curve stays >= ``eps_de
 The network is trained on draws from this box and :meth:`ParameterPrior.check` refuses
 parameters outside it, so it is never used to extrapolate.
 
-Scenarios: the slow and fast classes of ``baroreflex.synthetic`` with ``draw_params``
+Scenarios: the slow and fast classes of ``baroinv.baroreflex.data.synthetic`` with ``draw_params``
 overridden to draw from the prior (the set-point draws are the suite's own).
 """
 
@@ -16,10 +16,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-
-from baroreflex.left_inverse import D_range_on_curve
-from baroreflex.parameters import Parameters
-from baroreflex.synthetic import Fast, Slow
+from baroinv.baroreflex.data.synthetic import Fast, Slow
+from baroinv.baroreflex.model.left_inverse import D_range_on_curve
+from baroinv.baroreflex.model.parameters import Parameters
 
 WIDE = ("H0_bpm", "DeltaV", "delta_H", "alpha_sp", "beta_H", "V_H")
 NAMES = tuple(Parameters.__dataclass_fields__)

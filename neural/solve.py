@@ -1,7 +1,7 @@
 """``solve --method piisne``: apply a trained checkpoint to a recording (no retraining).
 
 Without ``weights`` the amortized checkpoint shipped in the package is used
-(``neural.amortized_checkpoint.shipped_weights``). A given checkpoint says its kind:
+(``baroinv.neural.amortized_checkpoint.shipped_weights``). A given checkpoint says its kind:
 
     amortized   the model parameters ([params], or calibrated per recording) are the
                 network's inputs; outside its training prior they are an error
@@ -14,12 +14,12 @@ from __future__ import annotations
 import os
 from dataclasses import asdict, dataclass, field
 
-from baroreflex.conformal import ConformalBand
-from baroreflex.left_inverse import Margins
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording
-from neural.amortized_bands import attach_band
-from neural.checkpoint import KIND_AMORTIZED, checkpoint_kind
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.conformal import ConformalBand
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural.amortized_bands import attach_band
+from baroinv.neural.checkpoint import KIND_AMORTIZED, checkpoint_kind
 
 _MODELS: dict = {}
 
@@ -43,7 +43,7 @@ class PIISNESolveConfig:
 
 
 def weights_path(cfg: PIISNESolveConfig) -> str:
-    from neural.amortized_checkpoint import shipped_weights
+    from baroinv.neural.amortized_checkpoint import shipped_weights
 
     return cfg.weights or os.fspath(shipped_weights())
 
@@ -60,11 +60,11 @@ def _load(path: str, device: str):
         _MODELS.clear()
         kind = checkpoint_kind(path)
         if kind == KIND_AMORTIZED:
-            from neural.amortized import AmortizedPIISNE
+            from baroinv.neural.amortized import AmortizedPIISNE
 
             _MODELS[key] = kind, AmortizedPIISNE.load(path, device)
         else:
-            from neural.estimator import PIISNE
+            from baroinv.neural.estimator import PIISNE
 
             _MODELS[key] = kind, PIISNE.load(path, device)
     return _MODELS[key]

@@ -35,14 +35,13 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import torch
-
-from baroreflex.left_inverse import Margins
-from baroreflex.parameters import Parameters
-from baroreflex.preprocess import PreprocessConfig
-from baroreflex.recording import Recording
-from neural import losses as L
-from neural.inputs import Inputs, Normalisation, make_inputs, normalisation_from
-from neural.network import P_SCALE, PIISNENet, to_physical
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural import losses as L
+from baroinv.neural.inputs import Inputs, Normalisation, make_inputs, normalisation_from
+from baroinv.neural.network import P_SCALE, PIISNENet, to_physical
 
 RECIPES = ("adam_lbfgs", "paper")
 

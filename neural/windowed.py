@@ -5,12 +5,13 @@ Inputs, per sample (channels, all dimensionless):
 
     h       = (H - 100) / 15                       H the lightly smoothed heart rate [bpm]
     p_qs    = (P_qs - 100) / 20                    the quasi-static inverse of H
-    psp_qs  = (Psp_qs - 100) / 20                  (``neural.quasi_static``)
+    psp_qs  = (Psp_qs - 100) / 20                  (``baroinv.neural.quasi_static``)
     l_qs    = logit(s_qs) / 3
 
 and the ten model parameters, each mapped to [-1, 1] across the training prior
-(``neural.prior``), with (``n_context`` > 0) the recording-level context of
-``neural.context`` (noise level, band powers, noise colour), which scale and shift every block's
+(``baroinv.neural.prior``), with (``n_context`` > 0) the recording-level context of
+``baroinv.neural.context`` (noise level, band powers, noise colour), which scale and shift every
+block's
 features (FiLM). The outputs are
 corrections to the backbone,
 
@@ -37,9 +38,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 import torch.nn.functional as F
+from baroinv.neural.quasi_static import quasi_static
 from torch import nn
-
-from neural.quasi_static import quasi_static
 
 N_FEATURES = 4
 N_PARAMS = 10
@@ -93,7 +93,7 @@ class TorchParams:
 
     @classmethod
     def of(cls, params_list, device=None, dtype=torch.float32) -> TorchParams:
-        from neural.prior import NAMES
+        from baroinv.neural.prior import NAMES
 
         rows = [[getattr(p, k) for k in NAMES] for p in params_list]
         return cls(torch.tensor(rows, dtype=dtype, device=device), NAMES)

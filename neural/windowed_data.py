@@ -2,16 +2,17 @@
 
 Recording i of seed S (deterministic per (S, i)):
     dynamics     the suite's slow or fast set-point class (``fast_fraction`` fast), with
-                 parameters from the prior (``neural.prior``);
+                 parameters from the prior (``baroinv.neural.prior``);
     corruption   either white noise of ``noise_bpm`` (uniform 0-3 bpm), or (with odds
                  ``beats_fraction``) beat-quantised heart rate with 3 ms beat jitter, 0-3 %
-                 ectopic beats and 0-1 bpm white noise (``baroreflex.synthetic.corrupt``);
+                 ectopic beats and 0-1 bpm white noise
+                 (``baroinv.baroreflex.data.synthetic.corrupt``);
     truth        the simulated H, P and P_sp (5 Hz).
 
 All draws of a batch are simulated together (one vectorised RK4), and a draw whose true s
 leaves [0.05, 0.95] is dropped rather than redrawn (its index is skipped; the count is
 reported). Training seeds and the benchmark's held-out seeds never overlap: see
-``TRAINING_SEEDS`` in ``neural.windowed_train``.
+``TRAINING_SEEDS`` in ``baroinv.neural.windowed_train``.
 """
 
 from __future__ import annotations
@@ -19,15 +20,14 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-
-from baroreflex.model import baroreflex_activation, equilibrium
-from baroreflex.preprocess import PreprocessConfig, filter_heart_rate
-from baroreflex.recording import Recording
-from baroreflex.simulate import simulate
-from baroreflex.synthetic import StackedParameters, SyntheticConfig, corrupt
-from baroreflex.units import hz_to_bpm
-from neural.context import context_features
-from neural.prior import ParameterPrior, RandomisedFast, RandomisedSlow
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.data.synthetic import StackedParameters, SyntheticConfig, corrupt
+from baroinv.baroreflex.estimators.preprocess import PreprocessConfig, filter_heart_rate
+from baroinv.baroreflex.model.equations import baroreflex_activation, equilibrium
+from baroinv.baroreflex.model.simulate import simulate
+from baroinv.baroreflex.model.units import hz_to_bpm
+from baroinv.neural.context import context_features
+from baroinv.neural.prior import ParameterPrior, RandomisedFast, RandomisedSlow
 
 
 def input_preprocessing() -> PreprocessConfig:
@@ -65,14 +65,14 @@ class TrainingSet:
     H: np.ndarray
     P: np.ndarray
     Psp: np.ndarray
-    context: np.ndarray  # (N, N_CONTEXT): ``neural.context`` of each recording
+    context: np.ndarray  # (N, N_CONTEXT): ``baroinv.neural.context`` of each recording
     params: list
     dropped: int = 0
 
 
 def smoothed_input(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(t [s], H [bpm], dH/dt [bpm/s], context) of the network's preprocessing of ``rec``;
-    ``context`` is the recording-level conditioning of ``neural.context``."""
+    ``context`` is the recording-level conditioning of ``baroinv.neural.context``."""
     f = filter_heart_rate(rec, input_preprocessing())
     H_in = hz_to_bpm(f.H)
     return f.t, H_in, hz_to_bpm(f.dH), context_features(f.H_measured, H_in, f.dt)

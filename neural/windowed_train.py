@@ -8,7 +8,7 @@ make each term dimensionless):
     L_dyn   = ((dP_hat/dt - f_P) / 5)^2 + ((dH_hat/dt - f_H) / 2)^2
               total time derivatives along the window (``WindowedNet.forward_with_tangent``)
               against the model's right-hand side at the outputs      [mmHg/s, bpm/s]
-    L_INQ, L_sat, L_degen   the paper's terms (``neural.losses``) at the outputs' Y, s, D,
+    L_INQ, L_sat, L_degen   the paper's terms (``baroinv.neural.losses``) at the outputs' Y, s, D,
               with each recording's own parameters
     L = L_sup + w_dyn L_dyn + w_id (L_INQ + L_sat + L_degen)
 
@@ -21,7 +21,7 @@ L_sup (seen every ``eval_every`` steps on a held-out simulated set) are kept
 
 Seeds: training data use seed ``cfg.seed``, validation ``cfg.seed + VALIDATION_OFFSET``;
 the benchmark's test sets use the suite's own generators and seeds
-``comparisons.bench_amortized.TEST_SEEDS``, disjoint from these (and different streams).
+``baroinv.comparisons.bench.amortized.TEST_SEEDS``, disjoint from these (and different streams).
 """
 
 from __future__ import annotations
@@ -31,21 +31,20 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import torch
-
-from baroreflex.left_inverse import Margins
-from neural import losses as L
-from neural.context import N_CONTEXT
-from neural.context import NAMES as CONTEXT_NAMES
-from neural.prior import NAMES, ParameterPrior
-from neural.train import pick_device
-from neural.windowed import (
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.neural import losses as L
+from baroinv.neural.context import N_CONTEXT
+from baroinv.neural.context import NAMES as CONTEXT_NAMES
+from baroinv.neural.prior import NAMES, ParameterPrior
+from baroinv.neural.train import pick_device
+from baroinv.neural.windowed import (
     TorchParams,
     WindowedNet,
     conditioning,
     features_with_tangent,
     to_physical,
 )
-from neural.windowed_data import DataConfig, TrainingSet, simulate_training_set
+from baroinv.neural.windowed_data import DataConfig, TrainingSet, simulate_training_set
 
 VALIDATION_OFFSET = 10_000
 
@@ -60,7 +59,7 @@ class AmortizedConfig:
     width: int = 32
     dilations: tuple[int, ...] = (1, 2, 4, 8, 16, 32)
     causal: bool = False
-    context: bool = True  # condition on the recording-level context (``neural.context``)
+    context: bool = True  # condition on the recording-level context (``baroinv.neural.context``)
     steps: int = 3000
     batch_size: int = 8
     crop: int = 384

@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-
-from baroreflex.data_paths import shared_data_dir
-from baroreflex.parameters import Parameters
-from baroreflex.synthetic import SyntheticConfig, draw_envelope, envelope, generate
+from baroinv.baroreflex.data.paths import shared_data_dir
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, draw_envelope, envelope, generate
+from baroinv.baroreflex.model.parameters import Parameters
 
 
 @pytest.fixture(scope="session")
@@ -14,7 +13,7 @@ def params():
 @pytest.fixture(scope="session")
 def fine_trajectory(params):
     """A 300 s noise-free trajectory on the paper's 5 ms grid (t, Psp, Trajectory)."""
-    from baroreflex.simulate import simulate
+    from baroinv.baroreflex.model.simulate import simulate
 
     cfg = SyntheticConfig(duration_s=300.0)
     desc = draw_envelope(np.random.default_rng(5), cfg)

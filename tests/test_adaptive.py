@@ -1,12 +1,11 @@
 import numpy as np
-
-from baroreflex.adaptive import WindowChoice, choose_window_s, gcv_curve
-from baroreflex.algebraic_inverse import AlgebraicConfig
-from baroreflex.algebraic_inverse import estimate as algebraic
-from baroreflex.config import from_mapping, override
-from baroreflex.synthetic import scenario
-from inverse_ocp.problem import OCPConfig
-from inverse_ocp.solve import estimate as ocp
+from baroinv.baroreflex.config import from_mapping, override
+from baroinv.baroreflex.data.synthetic import scenario
+from baroinv.baroreflex.estimators.adaptive import WindowChoice, choose_window_s, gcv_curve
+from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig
+from baroinv.baroreflex.estimators.algebraic import estimate as algebraic
+from baroinv.inverse_ocp.problem import OCPConfig
+from baroinv.inverse_ocp.solve import estimate as ocp
 
 
 def _recs():

@@ -1,12 +1,20 @@
 import numpy as np
 import pytest
-
-from baroreflex.algebraic_inverse import AlgebraicConfig, estimate, integrate_pressure, invert
-from baroreflex.estimate import FLAG_OUTSIDE_A_STAB, FLAG_OUTSIDE_CLI, STATUS_FLAGGED
-from baroreflex.left_inverse import Margins
-from baroreflex.model import baroreflex_activation, rates
-from baroreflex.recording import Recording
-from baroreflex.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators.algebraic import (
+    AlgebraicConfig,
+    estimate,
+    integrate_pressure,
+    invert,
+)
+from baroinv.baroreflex.estimators.result import (
+    FLAG_OUTSIDE_A_STAB,
+    FLAG_OUTSIDE_CLI,
+    STATUS_FLAGGED,
+)
+from baroinv.baroreflex.model.equations import baroreflex_activation, rates
+from baroinv.baroreflex.model.left_inverse import Margins
 
 
 def test_exact_derivatives_recover_P_and_Psp(params, fine_trajectory):

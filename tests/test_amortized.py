@@ -3,18 +3,17 @@
 import numpy as np
 import pytest
 import torch
-
-from baroreflex.model import equilibrium
-from baroreflex.parameters import Parameters
-from neural.amortized import AmortizedPIISNE
-from neural.amortized_checkpoint import load_amortized, shipped_weights
-from neural.checkpoint import CheckpointError, checkpoint_kind, load_checkpoint
-from neural.context import FLOOR_BPM, N_CONTEXT, band_rms, context_features, residual_lag1
-from neural.prior import ParameterPrior
-from neural.quasi_static import quasi_static
-from neural.windowed import TorchParams, WindowedNet, features_with_tangent, to_physical
-from neural.windowed_data import DataConfig, simulate_training_set
-from neural.windowed_train import (
+from baroinv.baroreflex.model.equations import equilibrium
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural.amortized import AmortizedPIISNE
+from baroinv.neural.amortized_checkpoint import load_amortized, shipped_weights
+from baroinv.neural.checkpoint import CheckpointError, checkpoint_kind, load_checkpoint
+from baroinv.neural.context import FLOOR_BPM, N_CONTEXT, band_rms, context_features, residual_lag1
+from baroinv.neural.prior import ParameterPrior
+from baroinv.neural.quasi_static import quasi_static
+from baroinv.neural.windowed import TorchParams, WindowedNet, features_with_tangent, to_physical
+from baroinv.neural.windowed_data import DataConfig, simulate_training_set
+from baroinv.neural.windowed_train import (
     AmortizedConfig,
     loss_terms,
     to_tensors,
@@ -122,7 +121,7 @@ def test_context_sees_the_noise_level_and_the_band_power(sigma):
 
 
 def test_noise_color_tells_beat_held_heart_rate_from_white_noise():
-    from baroreflex.synthetic import scenario
+    from baroinv.baroreflex.data.synthetic import scenario
 
     dt = 0.2
     beats = next(scenario("beats", duration_s=300.0).recordings(1, seed=2))
@@ -169,7 +168,7 @@ def test_a_tiny_training_run_lowers_the_loss(tiny_run):
 
 
 def test_checkpoint_round_trip_and_refusals(tiny, tmp_path):
-    from baroreflex.synthetic import scenario
+    from baroinv.baroreflex.data.synthetic import scenario
 
     path = tmp_path / "a.pt"
     tiny.save(path)
@@ -206,9 +205,9 @@ def test_checkpoint_round_trip_and_refusals(tiny, tmp_path):
 
 
 def test_a_recording_outside_the_training_context_is_flagged(tiny):
-    from baroreflex.estimate import Status
-    from baroreflex.recording import Recording
-    from baroreflex.synthetic import scenario
+    from baroinv.baroreflex.data.recording import Recording
+    from baroinv.baroreflex.data.synthetic import scenario
+    from baroinv.baroreflex.estimators.result import Status
 
     rec = next(scenario("slow", duration_s=120.0).recordings(1, seed=6))
     rng = np.random.default_rng(0)
@@ -222,9 +221,10 @@ def test_a_recording_outside_the_training_context_is_flagged(tiny):
 
 @pytest.mark.skipif(not shipped_weights().is_file(), reason="no shipped amortized weights")
 def test_solve_without_weights_uses_the_shipped_network(tmp_path, capsys):
+    from baroinv.baroreflex.data.recording import write_recording_csv
+    from baroinv.baroreflex.data.synthetic import scenario
+
     from baroinv.cli import main
-    from baroreflex.recording import write_recording_csv
-    from baroreflex.synthetic import scenario
 
     assert checkpoint_kind(shipped_weights()) == "amortized"
     assert shipped_weights().stat().st_size <= 5 * 2**20

@@ -2,10 +2,9 @@
 
 import numpy as np
 import pytest
-
-from baroreflex.synthetic import scenario
-from neural.amortized_bands import ConformalBand, score_quantiles
-from neural.solve import PIISNESolveConfig, estimate_amortized
+from baroinv.baroreflex.data.synthetic import scenario
+from baroinv.neural.amortized_bands import ConformalBand, score_quantiles
+from baroinv.neural.solve import PIISNESolveConfig, estimate_amortized
 
 
 @pytest.fixture(scope="module")

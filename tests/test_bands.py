@@ -3,15 +3,15 @@ selected inverse against the dense reduced covariance, ordering and coverage."""
 
 import numpy as np
 import pytest
-
-from baroreflex.bands import coverage
-from baroreflex.config import override
-from baroreflex.estimate import BAND_COLUMNS, read_estimate
-from baroreflex.synthetic import SyntheticConfig, generate
-from inverse_ocp.problem import OCPConfig, OCPProblem, SolverOptions, TranscriptionConfig
-from inverse_ocp.solve import estimate
-from inverse_ocp.transcription import SCALE_P, Transcription
-from inverse_ocp.uncertainty import (
+from baroinv.baroreflex.config import override
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators.bands import coverage
+from baroinv.baroreflex.estimators.result import BAND_COLUMNS
+from baroinv.baroreflex.run.estimate_files import read_estimate, save_estimate
+from baroinv.inverse_ocp.problem import OCPConfig, OCPProblem, SolverOptions, TranscriptionConfig
+from baroinv.inverse_ocp.solve import estimate
+from baroinv.inverse_ocp.transcription import SCALE_P, Transcription
+from baroinv.inverse_ocp.uncertainty import (
     band_inverse,
     node_marginals,
     precision_parts,
@@ -128,7 +128,7 @@ def test_band_orders_lo_estimate_hi_and_round_trips(slow_estimates, tmp_path):
         assert np.all(b["Psp_lo"] <= est.Psp) and np.all(est.Psp <= b["Psp_hi"])
         assert np.all(b["Psp_hi"] - b["Psp_lo"] > 0)
         assert est.extra["band"]["level"] == 0.9
-    ests[0].save(tmp_path, "r")
+    save_estimate(ests[0], tmp_path, "r")
     back = read_estimate(tmp_path, "r")
     np.testing.assert_allclose(back.bands["Psp_lo"], ests[0].bands["Psp_lo"], rtol=1e-9)
     assert back.extra["band"]["method"] == "laplace"
@@ -154,8 +154,8 @@ def test_band_zero_turns_bands_off(params, slow_estimates):
 def test_H0_and_DeltaV_sensitivities_match_finite_differences(params):
     """The linearised level sensitivities against re-estimating with perturbed H0, DeltaV
     (algebraic inverse of noise-free data: the map the calibration moves along)."""
-    from baroreflex.algebraic_inverse import estimate as algebraic
-    from baroreflex.bands import level_sensitivities
+    from baroinv.baroreflex.estimators.algebraic import estimate as algebraic
+    from baroinv.baroreflex.estimators.bands import level_sensitivities
 
     rec = next(generate(1, seed=8, config=SyntheticConfig(duration_s=200, fs_hz=5)))
     base = algebraic(rec, params)
@@ -173,7 +173,7 @@ def test_H0_and_DeltaV_sensitivities_match_finite_differences(params):
 
 
 def test_calibration_covariance_counts_correlated_residuals_once():
-    from baroreflex.calibration import fit_covariance
+    from baroinv.baroreflex.run.calibration import fit_covariance
 
     rng = np.random.default_rng(1)
     n = 400
@@ -189,8 +189,8 @@ def test_calibration_covariance_counts_correlated_residuals_once():
 
 
 def test_gap_segments_join_their_bands(params):
-    from baroreflex.recording import Recording
-    from baroreflex.segments import estimate_in_segments
+    from baroinv.baroreflex.data.recording import Recording
+    from baroinv.baroreflex.run.segments import estimate_in_segments
 
     rec = next(iter(generate(1, seed=3, config=SyntheticConfig(duration_s=400, fs_hz=5,
                                                                noise_bpm=1.0))))
@@ -208,7 +208,7 @@ def test_gap_segments_join_their_bands(params):
 
 
 def test_compare_tabulates_band_coverage_and_width(slow_estimates, tmp_path):
-    from comparisons.benchmark import compare
+    from baroinv.comparisons.studies.benchmark import compare
 
     recs, _ = slow_estimates
     res = compare(recs[:1], tmp_path, methods=("ocp",), jobs=1, progress=False,

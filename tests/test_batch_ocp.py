@@ -4,12 +4,12 @@ import json
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.run.batch import run_batch
+from baroinv.baroreflex.run.pipeline import solve_file
 
 from baroinv.cli import main
-from baroreflex.batch import run_batch
-from baroreflex.pipeline import solve_file
-from baroreflex.recording import Recording, write_recording_csv
-from baroreflex.synthetic import SyntheticConfig, generate
 
 
 @pytest.fixture(scope="module")

@@ -3,8 +3,7 @@
 import os
 
 import torch  # noqa: F401  (imported on purpose: the parent has torch loaded)
-
-from baroreflex.batch import TaskResult, _pool_context, run_batch
+from baroinv.baroreflex.run.batch import TaskResult, _pool_context, run_batch
 
 
 def report_threads(name):
@@ -27,16 +26,16 @@ def test_workers_take_a_share_of_the_cores_without_hanging():
 
 
 def method_names(name):
-    from baroreflex import methods
+    from baroinv.baroreflex.estimators import registry as methods
 
     return TaskResult(name, "done", "", {"names": methods.names()})
 
 
 def test_spawned_workers_see_methods_registered_in_the_parent():
-    from baroreflex import methods
+    from baroinv.baroreflex.estimators import registry as methods
 
-    m = methods.Method("static_copy", "baroreflex.static_inverse:estimate",
-                       "baroreflex.static_inverse:StaticConfig", "static_copy", "a copy")
+    m = methods.Method("static_copy", "baroinv.baroreflex.estimators.static:estimate",
+                       "baroinv.baroreflex.estimators.static:StaticConfig", "static_copy", "a copy")
     methods.register(m)
     try:
         summary = run_batch(method_names, [("a", ("a",))], jobs=1, progress=False)

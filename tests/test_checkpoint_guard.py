@@ -3,16 +3,21 @@
 import numpy as np
 import pytest
 import torch
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.baroreflex.estimators.metrics import score, smape
+from baroinv.baroreflex.estimators.result import (
+    STATUS_FAILED,
+    STATUS_SUCCESS,
+    Estimate,
+    fail_if_not_finite,
+)
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.neural.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from baroinv.neural.inputs import Normalisation
+from baroinv.neural.network import PIISNENet
+from baroinv.neural.train import PIISNEConfig
 
 from baroinv.cli import main
-from baroreflex.estimate import STATUS_FAILED, STATUS_SUCCESS, Estimate, fail_if_not_finite
-from baroreflex.metrics import score, smape
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording, write_recording_csv
-from neural.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from neural.inputs import Normalisation
-from neural.network import PIISNENet
-from neural.train import PIISNEConfig
 
 
 def _checkpoint(path, nan_weights=False, config=True):

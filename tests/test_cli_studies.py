@@ -4,10 +4,10 @@ import csv
 import json
 
 import numpy as np
+from baroinv.baroreflex.data.recording import write_recording_csv
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
 from baroinv.cli import main
-from baroreflex.recording import write_recording_csv
-from baroreflex.synthetic import SyntheticConfig, generate
 
 
 def test_ingest_beat_csv_and_report(tmp_path, capsys):
@@ -64,7 +64,7 @@ def test_validate_bp_on_simulated_pressure(tmp_path, params):
 
 
 def test_validate_bp_draws_events_without_failing(tmp_path, params):
-    from baroreflex.events import write_events_csv
+    from baroinv.baroreflex.data.events import write_events_csv
 
     rec = next(generate(1, seed=82, config=SyntheticConfig(duration_s=150, fs_hz=5),
                         params=params))

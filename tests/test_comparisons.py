@@ -2,10 +2,9 @@ import json
 
 import numpy as np
 import pytest
-
-from baroreflex.synthetic import SyntheticConfig, generate
-from comparisons import smo
-from comparisons.benchmark import compare
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators import smo
+from baroinv.comparisons.studies.benchmark import compare
 
 
 @pytest.fixture(scope="module")
@@ -16,7 +15,7 @@ def recs():
 
 def test_observer_with_zero_injection_is_the_model(params):
     """k = 0: the observer is an open-loop simulation from its initial state."""
-    from baroreflex.simulate import simulate
+    from baroinv.baroreflex.model.simulate import simulate
 
     t = np.arange(0.0, 30.0, 0.2)
     H = np.full((1, t.size), 80.0)
@@ -63,7 +62,7 @@ def test_compare_writes_every_file(recs, tmp_path):
 
 
 def test_ablation_variant_trains_without_the_li_loss(recs, params):
-    from comparisons.benchmark import ABLATION, run_method
+    from baroinv.comparisons.studies.benchmark import ABLATION, run_method
 
     est = run_method(ABLATION, recs[0], {"params": params, "weights": None, "gains": None,
                                          "params_by_recording": {}})
@@ -74,7 +73,7 @@ def test_ablation_variant_trains_without_the_li_loss(recs, params):
 def test_events_come_from_metadata_or_the_file_beside_the_recording(tmp_path):
     from types import SimpleNamespace
 
-    from baroreflex.events import events_of
+    from baroinv.baroreflex.data.events import events_of
 
     src = tmp_path / "r.csv"
     src.write_text("t,H\n0,70\n")
@@ -91,7 +90,7 @@ def test_events_come_from_metadata_or_the_file_beside_the_recording(tmp_path):
 def test_compare_trajectory_figure_marks_the_events(recs, tmp_path, monkeypatch):
     from dataclasses import replace
 
-    from comparisons import compare_figures
+    from baroinv.comparisons.studies import compare_figures
 
     seen = []
     original = compare_figures.plot_reconstruction
@@ -108,7 +107,7 @@ def test_compare_trajectory_figure_marks_the_events(recs, tmp_path, monkeypatch)
 
 
 def test_bench_regularizer_seed_ranges_and_paired_ratios():
-    from comparisons.bench_regularizer import parse_seeds, pooled_table, summary_lines
+    from baroinv.comparisons.bench.regularizer import parse_seeds, pooled_table, summary_lines
 
     assert parse_seeds("1400-1402,1500") == [1400, 1401, 1402, 1500]
     rows = []

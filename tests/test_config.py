@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.config import ConfigError, check_sections, from_mapping
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
 
 from baroinv.cli import main
-from baroreflex.config import ConfigError, check_sections, from_mapping
-from baroreflex.preprocess import PreprocessConfig
-from baroreflex.recording import Recording, write_recording_csv
 
 
 @pytest.fixture(scope="module")
@@ -91,10 +91,11 @@ def test_good_values_pass_and_keep_their_types():
 
 def test_every_documented_section_loads(tmp_path):
     """The training sections and every registered method's section are accepted."""
+    from baroinv.baroreflex.config import from_mapping
+    from baroinv.baroreflex.estimators import registry as methods
+    from baroinv.neural.windowed_train import AmortizedConfig
+
     from baroinv.cli import load_config
-    from baroreflex import methods
-    from baroreflex.config import from_mapping
-    from neural.windowed_train import AmortizedConfig
 
     path = tmp_path / "c.toml"
     sections = ["[amortized_train]\nsteps = 7\n[amortized_train.data]\nn_recordings = 9\n"]

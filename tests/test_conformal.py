@@ -1,20 +1,20 @@
-"""Split-conformal bands (baroreflex.conformal) and the algebraic inverse's band."""
+"""Split-conformal bands (baroinv.baroreflex.estimators.conformal) and the algebraic inverse's
+band."""
 
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from scipy.stats import norm
-
-from baroreflex.algebraic_inverse import AlgebraicConfig, estimate
-from baroreflex.conformal import (
+from baroinv.baroreflex.data.synthetic import scenario
+from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig, estimate
+from baroinv.baroreflex.estimators.conformal import (
     LEVELS,
     SLOPE_FLOOR,
     ConformalBand,
     calibrate_table,
     local_slope_rms,
 )
-from baroreflex.synthetic import scenario
+from scipy.stats import norm
 
 
 def test_local_slope_rms_of_a_line_and_a_sine():
@@ -93,7 +93,7 @@ def test_calibration_with_the_recording_factor_recovers_its_exponent():
 
 
 def test_the_fourth_factor_is_the_window_or_the_noise_colour():
-    from baroreflex.conformal import recording_factor
+    from baroinv.baroreflex.estimators.conformal import recording_factor
 
     assert recording_factor(SimpleNamespace(extra={"smoothing": {"savgol_window_s": 8.0}})) == 8.0
     colour = SimpleNamespace(extra={"context": {"noise_color": 0.2}})

@@ -2,11 +2,10 @@
 
 import numpy as np
 import pytest
-
-from baroreflex.parameters import Parameters
-from baroreflex.synthetic import SyntheticConfig, generate
-from comparisons.cross_eval import cross_eval
-from neural.train import PIISNEConfig
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.comparisons.studies.cross_eval import cross_eval
+from baroinv.neural.train import PIISNEConfig
 
 
 @pytest.mark.slow

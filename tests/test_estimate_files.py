@@ -1,8 +1,8 @@
 """Estimate files: columns, optional band columns, round trip."""
 
 import numpy as np
-
-from baroreflex.estimate import BAND_COLUMNS, COLUMNS, Estimate, Status, read_estimate
+from baroinv.baroreflex.estimators.result import BAND_COLUMNS, COLUMNS, Estimate, Status
+from baroinv.baroreflex.run.estimate_files import read_estimate, save_estimate
 
 
 def make(n=20, bands=True):
@@ -17,7 +17,7 @@ def make(n=20, bands=True):
 
 def test_bands_round_trip_and_header(tmp_path):
     est = make()
-    csv_path, _ = est.save(tmp_path, "a")
+    csv_path, _ = save_estimate(est, tmp_path, "a")
     assert csv_path.read_text().splitlines()[0] == ",".join((*COLUMNS, *BAND_COLUMNS))
     back = read_estimate(tmp_path, "a")
     assert back.status is Status.SUCCESS
@@ -27,6 +27,6 @@ def test_bands_round_trip_and_header(tmp_path):
 
 
 def test_without_bands_the_columns_are_the_contract(tmp_path):
-    csv_path, _ = make(bands=False).save(tmp_path, "b")
+    csv_path, _ = save_estimate(make(bands=False), tmp_path, "b")
     assert csv_path.read_text().splitlines()[0] == ",".join(COLUMNS)
     assert read_estimate(tmp_path, "b").bands == {}

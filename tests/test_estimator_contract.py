@@ -6,12 +6,12 @@ from dataclasses import asdict
 
 import numpy as np
 import pytest
-
-from baroreflex import methods
-from baroreflex.config import override
-from baroreflex.estimate import BAND_COLUMNS, Estimate, Flag, Status, read_estimate
-from baroreflex.left_inverse import Margins
-from baroreflex.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.config import override
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.estimators.result import BAND_COLUMNS, Estimate, Flag, Status
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.run.estimate_files import read_estimate, save_estimate
 
 MARGINS = Margins(eps_sat=0.05, eps_deg=1.95)  # not the defaults
 
@@ -29,8 +29,8 @@ def configs(recording, tmp_path_factory):
     for m in methods.all_methods():
         cfg = m.default_config()
         if m.name == "piisne":
-            from neural.estimator import PIISNE
-            from neural.train import PIISNEConfig
+            from baroinv.neural.estimator import PIISNE
+            from baroinv.neural.train import PIISNEConfig
 
             path = tmp_path_factory.mktemp("piisne") / "model.pt"
             model = PIISNE(PIISNEConfig(train_samples=1000, lbfgs_iterations=60))
@@ -63,7 +63,7 @@ def test_method_contract(name, recording, configs, tmp_path):
         assert np.isfinite(est.metrics[var]["smape"]), var
     assert est.metrics["Psp"]["smape"] < est.metrics["Psp"]["constant_smape"]
     # files round-trip, JSON is plain JSON
-    csv_path, json_path = est.save(tmp_path, "rec")
+    csv_path, json_path = save_estimate(est, tmp_path, "rec")
     diag = json.loads(json_path.read_text())
     assert diag["method"] == name and diag["status"] == est.status.value
     back = read_estimate(tmp_path, "rec")
@@ -78,8 +78,8 @@ def test_method_contract(name, recording, configs, tmp_path):
 
 
 def test_a_custom_method_joins_the_registry(recording):
-    m = methods.Method("algebraic_copy", "baroreflex.algebraic_inverse:estimate",
-                       "baroreflex.algebraic_inverse:AlgebraicConfig", "algebraic_copy",
+    m = methods.Method("algebraic_copy", "baroinv.baroreflex.estimators.algebraic:estimate",
+                       "baroinv.baroreflex.estimators.algebraic:AlgebraicConfig", "algebraic_copy",
                        "the algebraic inverse under another name")
     methods.register(m)
     try:

@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.readers import read_sources
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.baroreflex.run.calibration import Calibration
+from baroinv.baroreflex.run.ingest import ingest
 
 from baroinv.cli import main
-from baroreflex.calibration import Calibration
-from baroreflex.ingest import ingest
-from baroreflex.readers import read_sources
-from baroreflex.recording import Recording, write_recording_csv
 
 
 def test_rr_s_csv_ingests(tmp_path):
@@ -60,7 +60,7 @@ def test_validate_bp_without_pressure_is_one_clean_line(tmp_path, capsys):
 def test_validate_bp_labels_the_actual_window(tmp_path, params):
     import csv
 
-    from baroreflex.synthetic import SyntheticConfig, generate
+    from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
     rec = next(generate(1, seed=81, config=SyntheticConfig(duration_s=200, fs_hz=5),
                         params=params.with_(H0_bpm=92.0, DeltaV=60.0)))
@@ -74,7 +74,7 @@ def test_validate_bp_labels_the_actual_window(tmp_path, params):
 
 
 def test_validate_bp_agreement_metrics_are_exact_on_a_shifted_copy():
-    from comparisons.validate_bp import agreement
+    from baroinv.comparisons.studies.validate_bp import agreement
 
     t = np.arange(0.0, 120.0, 0.2)
     P = 90 + 8 * np.sin(2 * np.pi * t / 40)

@@ -2,18 +2,17 @@ import re
 
 import numpy as np
 import pytest
-
-from baroreflex.algebraic_inverse import estimate as algebraic
-from baroreflex.config import override
-from baroreflex.estimate import STATUS_FAILED, Flag
-from baroreflex.left_inverse import Margins
-from baroreflex.recording import Recording
-from baroreflex.synthetic import SyntheticConfig, generate
-from inverse_ocp import transcription
-from inverse_ocp.problem import OCPConfig
-from inverse_ocp.solve import estimate
-from inverse_ocp.transcription import radau_matrices
-from inverse_ocp.windows import blend_weights, window_plan
+from baroinv.baroreflex.config import override
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators.algebraic import estimate as algebraic
+from baroinv.baroreflex.estimators.result import STATUS_FAILED, Flag
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.inverse_ocp import transcription
+from baroinv.inverse_ocp.problem import OCPConfig
+from baroinv.inverse_ocp.solve import estimate
+from baroinv.inverse_ocp.transcription import radau_matrices
+from baroinv.inverse_ocp.windows import blend_weights, window_plan
 
 
 @pytest.fixture(scope="module")
@@ -70,7 +69,7 @@ def test_hard_constraints_hold_on_the_solution(params, noisy_300s):
     assert est.P.min() >= 60.0 - 1e-6
     assert np.all(est.Y >= -params.V_H - 1e-9) and np.all(est.Y <= params.beta_H + 1e-9)
     # the dynamics are hard: the trapezoidal defects vanish on the returned nodes
-    from baroreflex.model import rates
+    from baroinv.baroreflex.model.equations import rates
 
     dH, dP = rates(est.H / 60, est.P, est.Psp, params)
     dt = est.t[1] - est.t[0]
@@ -214,8 +213,8 @@ def test_optional_boundedness_constraints_hold(params, noisy_300s):
 @pytest.fixture(scope="module")
 def short_window(params):
     """120 samples of a noisy recording and a trapezoidal "tv2+tv" NLP of that size."""
-    from inverse_ocp.problem import OCPProblem, SolverOptions, TranscriptionConfig
-    from inverse_ocp.transcription import Transcription
+    from baroinv.inverse_ocp.problem import OCPProblem, SolverOptions, TranscriptionConfig
+    from baroinv.inverse_ocp.transcription import Transcription
 
     rec = next(generate(1, seed=23, config=SyntheticConfig(duration_s=60, fs_hz=5,
                                                            noise_bpm=1.0)))

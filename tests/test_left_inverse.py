@@ -1,9 +1,8 @@
 import casadi as ca
 import numpy as np
 import pytest
-
-from baroreflex import left_inverse as li
-from baroreflex.model import baroreflex_activation, pressure_decay_rate, rates
+from baroinv.baroreflex.model import left_inverse as li
+from baroinv.baroreflex.model.equations import baroreflex_activation, pressure_decay_rate, rates
 
 
 def test_root_is_the_unique_admissible_one(params):

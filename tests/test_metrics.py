@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
-
-from baroreflex.metrics import MetricsConfig, nrmse, score, smape
+from baroinv.baroreflex.estimators.metrics import MetricsConfig, nrmse, score, smape
 
 
 def test_smape_and_nrmse_by_hand():

@@ -2,9 +2,8 @@ import casadi as ca
 import numpy as np
 import pytest
 import torch
-
-from baroreflex import model
-from baroreflex.parameters import Parameters
+from baroinv.baroreflex.model import equations as model
+from baroinv.baroreflex.model.parameters import Parameters
 
 
 def random_states(n=200, seed=0):

@@ -3,13 +3,12 @@ import math
 import numpy as np
 import pytest
 import torch
-
-from baroreflex.synthetic import SyntheticConfig, generate
-from neural import losses as L
-from neural.checkpoint import CheckpointError, load_checkpoint
-from neural.estimator import PIISNE
-from neural.network import LAYERS, PIISNENet
-from neural.train import PIISNEConfig, TrainingCollapsed, adaptive_weight, total_loss
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.neural import losses as L
+from baroinv.neural.checkpoint import CheckpointError, load_checkpoint
+from baroinv.neural.estimator import PIISNE
+from baroinv.neural.network import LAYERS, PIISNENet
+from baroinv.neural.train import PIISNEConfig, TrainingCollapsed, adaptive_weight, total_loss
 
 
 def sp(x):
@@ -67,7 +66,7 @@ def test_adaptive_weight_balances_the_terms():
 
 def test_physics_terms_vanish_on_a_model_trajectory(params, fine_trajectory):
     tr = fine_trajectory
-    from baroreflex.model import rates
+    from baroinv.baroreflex.model.equations import rates
 
     dH, dP = rates(tr.H, tr.P, tr.Psp, params)
     T = lambda a: torch.tensor(a)  # noqa: E731
@@ -126,7 +125,7 @@ def test_collapse_is_detected_not_saved(monkeypatch):
     rec = next(generate(1, seed=42, config=SyntheticConfig(duration_s=200, fs_hz=5,
                                                            noise_bpm=1.0)))
     # an overwhelming physics weight: the ODE residual alone is satisfied by a constant H_hat
-    import neural.train as train
+    import baroinv.neural.train as train
 
     monkeypatch.setattr(train, "adaptive_weight", lambda terms: torch.tensor(1e8))
     with pytest.raises(TrainingCollapsed, match="collapsed") as info:
@@ -135,8 +134,9 @@ def test_collapse_is_detected_not_saved(monkeypatch):
 
 
 def test_cli_train_and_solve(trained, tmp_path, capsys):
+    from baroinv.baroreflex.data.recording import write_recording_csv
+
     from baroinv.cli import main
-    from baroreflex.recording import write_recording_csv
 
     _, path, recs = trained
     csv = tmp_path / "r.csv"
@@ -153,7 +153,7 @@ def test_cli_train_and_solve(trained, tmp_path, capsys):
 
 
 def test_device_choice(monkeypatch):
-    from neural.train import pick_device
+    from baroinv.neural.train import pick_device
 
     assert pick_device("cpu").type == "cpu"
     monkeypatch.setattr(torch.cuda, "is_available", lambda: False)

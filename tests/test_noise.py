@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.synthetic import SCENARIOS, scenario
+from baroinv.baroreflex.estimators.noise import SIGMA_FLOOR_BPM, estimate_noise_bpm
 from scipy.signal import savgol_filter
-
-from baroreflex.noise import SIGMA_FLOOR_BPM, estimate_noise_bpm
-from baroreflex.synthetic import SCENARIOS, scenario
 
 
 @pytest.mark.parametrize("name", list(SCENARIOS))

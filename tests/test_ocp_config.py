@@ -4,12 +4,11 @@ import dataclasses
 
 import numpy as np
 import pytest
-
-from baroreflex.config import ConfigError, override
-from baroreflex.left_inverse import Margins
-from baroreflex.parameters import Parameters
-from inverse_ocp.problem import OCPConfig
-from inverse_ocp.transcription import transcription_for
+from baroinv.baroreflex.config import ConfigError, override
+from baroinv.baroreflex.model.left_inverse import Margins
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.inverse_ocp.problem import OCPConfig
+from baroinv.inverse_ocp.transcription import transcription_for
 
 # A valid value different from the default for every field the NLP is built from.
 BUILD_FIELDS = {
@@ -98,7 +97,7 @@ def test_solver_options_are_kept_by_the_build_and_validated():
 def test_tv_weight_ramps_in_with_the_smoothing_window():
     """rho(w) rises from 0 at tv_on_s[0] to 1 at tv_on_s[1], linear in log w; lambda_tv =
     tv_ref rho and lambda shrinks by tv_lam_factor as far as the TV term is on."""
-    from inverse_ocp.problem import Weighting
+    from baroinv.inverse_ocp.problem import Weighting
 
     wt = Weighting()
     lo, hi = wt.tv_on_s

@@ -3,13 +3,18 @@ acts on P_sp - m."""
 
 import numpy as np
 import pytest
-
-from baroreflex.config import override
-from baroreflex.synthetic import scenario
-from inverse_ocp.prior import PriorMean, high_band, prior_mean
-from inverse_ocp.problem import OCPConfig, OCPProblem, SolverOptions, TranscriptionConfig, Weighting
-from inverse_ocp.solve import estimate
-from inverse_ocp.transcription import Transcription
+from baroinv.baroreflex.config import override
+from baroinv.baroreflex.data.synthetic import scenario
+from baroinv.inverse_ocp.prior import PriorMean, high_band, prior_mean
+from baroinv.inverse_ocp.problem import (
+    OCPConfig,
+    OCPProblem,
+    SolverOptions,
+    TranscriptionConfig,
+    Weighting,
+)
+from baroinv.inverse_ocp.solve import estimate
+from baroinv.inverse_ocp.transcription import Transcription
 
 
 def test_high_band_keeps_the_band_above_the_cutoff_and_removes_the_one_below():

@@ -8,14 +8,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from baroinv.cli import main
-from baroreflex.outputs import (
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.baroreflex.run.outputs import (
     OutputError,
     claim_output_dir,
     claim_output_file,
 )
-from baroreflex.recording import Recording, write_recording_csv
+
+from baroinv.cli import main
 
 
 def _recording(path, n=60):
@@ -98,7 +98,7 @@ def test_a_locked_folder_is_refused_while_the_other_run_holds_it(tmp_path):
         pass
     # a lock held by another process
     holder = subprocess.Popen(
-        [sys.executable, "-c", "import sys, time; from baroreflex.outputs import "
+        [sys.executable, "-c", "import sys, time; from baroinv.baroreflex.run.outputs import "
          "claim_output_dir as c\nwith c(sys.argv[1]):\n    print('locked', flush=True); "
          "time.sleep(30)", str(tmp_path / "out")], stdout=subprocess.PIPE, text=True,
         env={**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])})

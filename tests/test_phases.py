@@ -4,11 +4,11 @@ import csv
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.events import write_events_csv
+from baroinv.baroreflex.data.recording import Recording, write_recording_csv
+from baroinv.comparisons.studies.phases import paired, phase_intervals
 
 from baroinv.cli import main
-from baroreflex.events import write_events_csv
-from baroreflex.recording import Recording, write_recording_csv
-from comparisons.phases import paired, phase_intervals
 
 
 def test_phase_intervals_pair_start_and_end():

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
-
-from baroreflex.calibration import Calibration
-from baroreflex.estimate import BOUND_RUN_S, Flag, Status
-from baroreflex.parameters import Parameters
-from baroreflex.pipeline import CALIBRATION_RESIDUAL_LIMIT_MMHG, estimate_recording
-from baroreflex.recording import Recording
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.result import BOUND_RUN_S, Flag, Status
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.run.calibration import Calibration
+from baroinv.baroreflex.run.pipeline import CALIBRATION_RESIDUAL_LIMIT_MMHG, estimate_recording
 
 
 def resting(name="rest", seconds=300.0, level=80.0, seed=0):
@@ -28,7 +27,7 @@ def test_uncalibrated_real_data_says_its_levels_are_nominal():
 
 
 def test_simulated_data_with_truth_is_not_flagged_nominal():
-    from baroreflex.synthetic import SyntheticConfig, generate
+    from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
     rec = next(generate(1, seed=2, config=SyntheticConfig(duration_s=200, fs_hz=5)))
     assert not estimate_recording(rec, "algebraic").flagged(Flag.NOMINAL_LEVELS).any()
@@ -57,8 +56,8 @@ def test_a_poor_bp_calibration_is_flagged_in_the_status():
 
 
 def test_a_long_stretch_on_a_bound_is_flagged():
-    from baroreflex.estimate import finish_estimate
-    from baroreflex.left_inverse import Margins, Y_of_s
+    from baroinv.baroreflex.estimators.finish import finish_estimate
+    from baroinv.baroreflex.model.left_inverse import Margins, Y_of_s
 
     p, m = Parameters(), Margins()
     t = np.arange(0.0, 100.0, 0.2)

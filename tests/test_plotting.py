@@ -7,9 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from baroreflex.estimate import Estimate, Flag
-from baroreflex.plotting import (
+from baroinv.baroreflex.estimators.result import Estimate, Flag
+from baroinv.baroreflex.run.plotting import (
     METHOD_COLORS,
     figure_path,
     method_color,
@@ -22,9 +21,10 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_importing_the_figure_modules_leaves_the_backend_alone():
-    code = ("import matplotlib; import comparisons.figures, comparisons.compare_figures, "
-            "comparisons.cross_figures, comparisons.stability_figures, comparisons.validate_bp;"
-            " print(matplotlib.get_backend())")
+    studies = ("figures", "compare_figures", "cross_figures", "stability_figures", "validate_bp")
+    code = ("import matplotlib; import "
+            + ", ".join(f"baroinv.comparisons.studies.{m}" for m in studies)
+            + "; print(matplotlib.get_backend())")
     env = dict(os.environ, MPLBACKEND="svg")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=ROOT, env=env)

@@ -1,14 +1,13 @@
 import numpy as np
 import pytest
-
-from baroreflex.preprocess import (
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.estimators.preprocess import (
     PreprocessConfig,
     filter_heart_rate,
     hampel,
     odd_window,
     resample_uniform,
 )
-from baroreflex.recording import Recording
 
 
 def test_hampel_replaces_isolated_spikes_only():
@@ -78,7 +77,7 @@ def _hampel_all_windows_at_once(x, window, sigmas, min_deviation):
 
 @pytest.mark.parametrize("block", [7, 100, 1 << 21])
 def test_hampel_in_blocks_equals_all_windows_at_once(monkeypatch, block):
-    import baroreflex.preprocess as pre
+    import baroinv.baroreflex.estimators.preprocess as pre
 
     rng = np.random.default_rng(0)
     x = 75 + rng.normal(0, 1, 1001) + 20 * (rng.random(1001) < 0.03)
@@ -92,7 +91,7 @@ def test_hampel_in_blocks_equals_all_windows_at_once(monkeypatch, block):
 def test_hampel_memory_is_linear_in_n_not_n_times_window():
     import tracemalloc
 
-    from baroreflex.preprocess import HAMPEL_BLOCK_VALUES, hampel
+    from baroinv.baroreflex.estimators.preprocess import HAMPEL_BLOCK_VALUES, hampel
 
     n, window = 20_000, 2001  # 20 s at 1 kHz, 2 s window: N x window is 320 MB of doubles
     x = 75 + np.random.default_rng(1).normal(0, 1, n)

@@ -1,7 +1,8 @@
 """Property-based checks (hypothesis): bad input is the project's one error, never a crash.
 
 Three targets, >= 200 generated cases each: the recording CSV reader, the readers' entry
-point ``baroreflex.readers.read_sources`` and the config loader (TOML -> typed configs).
+point ``baroinv.baroreflex.data.readers.read_sources`` and the config loader (TOML -> typed
+configs).
 Every case must either succeed or raise the target's one error type with a one-line
 message; any other exception (or a RuntimeWarning, an error under pytest's settings) fails.
 The readers' target found readers leaking ValueError, IndexError and scipy's MatReadError on
@@ -14,14 +15,14 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from baroinv.baroreflex.config import ConfigError, from_mapping
+from baroinv.baroreflex.data.readers import read_sources
+from baroinv.baroreflex.data.recording import RecordingError, read_recording_csv
+from baroinv.baroreflex.estimators import registry as methods
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from baroinv.cli import config_sections, load_config, method_config, params_from
-from baroreflex import methods
-from baroreflex.config import ConfigError, from_mapping
-from baroreflex.readers import read_sources
-from baroreflex.recording import RecordingError, read_recording_csv
 
 CASES = settings(max_examples=200, deadline=None, derandomize=True,
                  suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -179,9 +180,9 @@ def toml_text(draw):
 @CASES
 @given(st.one_of(toml_text(), toml_text(), st.text(max_size=200), st.binary(max_size=200)))
 def test_config_loader_succeeds_or_raises_config_error(content):
-    from baroreflex.stability import Bounds
-    from comparisons.stability_study import StudyConfig
-    from neural.train import PIISNEConfig
+    from baroinv.baroreflex.model.stability import Bounds
+    from baroinv.comparisons.studies.stability_study import StudyConfig
+    from baroinv.neural.train import PIISNEConfig
 
     path = _write(WORK / "config.toml", content)
     try:

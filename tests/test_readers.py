@@ -5,12 +5,12 @@ import sys
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.events import read_events_csv
+from baroinv.baroreflex.data.readers import RawSource, read_sources
+from baroinv.baroreflex.data.recording import RecordingError, read_recording_csv
+from baroinv.baroreflex.run.ingest import MAX_RR_IRREGULARITY, ingest
 
 from baroinv.cli import main
-from baroreflex.events import read_events_csv
-from baroreflex.ingest import MAX_RR_IRREGULARITY, ingest
-from baroreflex.readers import RawSource, read_sources
-from baroreflex.recording import RecordingError, read_recording_csv
 
 START = 1644226061.0  # unix UTC s
 
@@ -253,7 +253,7 @@ def test_stress_predict_time_log_gives_phase_events(tmp_path):
     folder = write_empatica(tmp_path / "S01")
     noon = 1644235200.0  # 2022-02-07 12:00 UTC
     (folder / "tags.csv").write_text(f"{noon + 20:.0f}\n{noon + 300:.0f}\n")
-    from baroreflex.readers.stress_predict import time_log_events
+    from baroinv.baroreflex.data.readers.stress_predict import time_log_events
 
     events, note = time_log_events(folder)
     got = dict((label, t) for t, label in events)

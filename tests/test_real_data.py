@@ -4,12 +4,16 @@ import json
 
 import numpy as np
 import pytest
-
-from baroreflex.calibration import Calibration, band_H0_interval, calibrate, cuff_readings
-from baroreflex.extract import clean_beats, heart_rate_on_grid, uniform_grid
-from baroreflex.ingest import ingest
-from baroreflex.readers import list_sources, read_sources
-from baroreflex.recording import Recording, RecordingError
+from baroinv.baroreflex.data.extract import clean_beats, heart_rate_on_grid, uniform_grid
+from baroinv.baroreflex.data.readers import list_sources, read_sources
+from baroinv.baroreflex.data.recording import Recording, RecordingError
+from baroinv.baroreflex.run.calibration import (
+    Calibration,
+    band_H0_interval,
+    calibrate,
+    cuff_readings,
+)
+from baroinv.baroreflex.run.ingest import ingest
 
 
 def test_beat_rule_rejects_ectopic_and_out_of_range_intervals():
@@ -68,7 +72,7 @@ def test_description_only_headers_are_skipped(shared_data):
 
 
 def test_calibration_recovers_H0_and_DeltaV_on_simulated_data(params):
-    from baroreflex.synthetic import SyntheticConfig, generate
+    from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
     true = params.with_(H0_bpm=90.0, DeltaV=70.0)
     rec = next(generate(1, seed=61, config=SyntheticConfig(duration_s=300, fs_hz=5),

@@ -1,7 +1,11 @@
 import numpy as np
 import pytest
-
-from baroreflex.recording import Recording, RecordingError, read_recording_csv, write_recording_csv
+from baroinv.baroreflex.data.recording import (
+    Recording,
+    RecordingError,
+    read_recording_csv,
+    write_recording_csv,
+)
 
 GOOD_ROWS = "\n".join(f"{0.2 * i:.1f},{80 + i % 3}" for i in range(20))
 

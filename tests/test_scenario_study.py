@@ -1,7 +1,8 @@
 import json
 
+from baroinv.comparisons.studies.scenario_study import ORACLE_WINDOWS_S, oracle_configs
+
 from baroinv.cli import main
-from comparisons.scenario_study import ORACLE_WINDOWS_S, oracle_configs
 
 
 def test_compare_on_a_scenario_folder_reports_defaults_oracles_and_true_params(tmp_path):
@@ -36,9 +37,9 @@ def test_oracle_grids_fix_the_knob():
 
 
 def test_methods_without_a_grid_report_their_default_only():
-    from baroreflex.parameters import Parameters
-    from baroreflex.synthetic import scenario
-    from comparisons.scenario_study import STUDY_METHODS, study_recording
+    from baroinv.baroreflex.data.synthetic import scenario
+    from baroinv.baroreflex.model.parameters import Parameters
+    from baroinv.comparisons.studies.scenario_study import STUDY_METHODS, study_recording
 
     assert {"smo", "piisne_amortized"} <= set(STUDY_METHODS)
     assert oracle_configs("piisne_amortized") == [] and oracle_configs("smo") == []

@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-
-from baroreflex.model import baroreflex_activation
-from baroreflex.parameters import Parameters
-from baroreflex.synthetic import SCENARIOS, scenario
+from baroinv.baroreflex.data.synthetic import SCENARIOS, scenario
+from baroinv.baroreflex.model.equations import baroreflex_activation
+from baroinv.baroreflex.model.parameters import Parameters
 
 SHORT = {"duration_s": 120.0}
 
@@ -72,7 +71,7 @@ def test_unknown_scenario_and_bad_options_are_clear_errors():
 def test_a_truth_below_the_ocps_pressure_floor_is_redrawn():
     """Seed 640's second mismatch recording was drawn with P down to 56 mmHg, below the OCP's
     P_min of 60, whose estimate then failed given the true parameters; it is redrawn."""
-    from inverse_ocp.solve import estimate
+    from baroinv.inverse_ocp.solve import estimate
 
     floored = list(scenario("mismatch").generate_indices([1], 640))[0]
     assert floored.P.min() >= 60.0 - 0.05

@@ -4,14 +4,19 @@ import json
 
 import numpy as np
 import pytest
+from baroinv.baroreflex.data.recording import (
+    Recording,
+    RecordingError,
+    gap_limit,
+    write_recording_csv,
+)
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.estimators.metrics import scored_mask
+from baroinv.baroreflex.estimators.result import FLAG_GAP
+from baroinv.baroreflex.run.segments import estimate_in_segments, split_at_gaps
 
 from baroinv.cli import main
-from baroreflex import methods
-from baroreflex.estimate import FLAG_GAP
-from baroreflex.metrics import scored_mask
-from baroreflex.recording import Recording, RecordingError, gap_limit, write_recording_csv
-from baroreflex.segments import estimate_in_segments, split_at_gaps
-from baroreflex.synthetic import SyntheticConfig, generate
 
 
 @pytest.fixture(scope="module")

@@ -20,7 +20,7 @@ BATCH = textwrap.dedent("""
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
     signal.signal(signal.SIGINT, signal.default_int_handler)
     from pathlib import Path
-    from baroreflex.batch import TaskResult, interrupt_on_sigterm, run_batch
+    from baroinv.baroreflex.run.batch import TaskResult, interrupt_on_sigterm, run_batch
 
     def slow(n, folder):
         Path(folder, f"{n}.pid").write_text(str(os.getpid()))

@@ -1,9 +1,8 @@
 import numpy as np
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, draw_envelope, envelope
+from baroinv.baroreflex.model.equations import equilibrium, rates
+from baroinv.baroreflex.model.simulate import simulate
 from scipy.integrate import solve_ivp
-
-from baroreflex.model import equilibrium, rates
-from baroreflex.simulate import simulate
-from baroreflex.synthetic import SyntheticConfig, draw_envelope, envelope
 
 
 def _reference(t, u, params, t_eval):

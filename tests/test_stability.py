@@ -1,9 +1,8 @@
 import numpy as np
 import pytest
-
-from baroreflex import stability as st
-from baroreflex.model import pressure_decay_rate
-from comparisons.stability_study import StudyConfig, derive_bounds, empirical_pairs
+from baroinv.baroreflex.model import stability as st
+from baroinv.baroreflex.model.equations import pressure_decay_rate
+from baroinv.comparisons.studies.stability_study import StudyConfig, derive_bounds, empirical_pairs
 
 
 @pytest.fixture(scope="module")

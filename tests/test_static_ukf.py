@@ -1,13 +1,12 @@
 import numpy as np
 import pytest
-
-from baroreflex import methods
-from baroreflex.model import equilibrium
-from baroreflex.parameters import Parameters
-from baroreflex.recording import Recording
-from baroreflex.static_inverse import estimate as static_estimate
-from baroreflex.static_inverse import static_invert
-from baroreflex.synthetic import scenario
+from baroinv.baroreflex.data.recording import Recording
+from baroinv.baroreflex.data.synthetic import scenario
+from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.estimators.static import estimate as static_estimate
+from baroinv.baroreflex.estimators.static import static_invert
+from baroinv.baroreflex.model.equations import equilibrium
+from baroinv.baroreflex.model.parameters import Parameters
 
 
 def test_static_inverts_equilibria_exactly_sample_by_sample(params):
@@ -39,8 +38,8 @@ def test_static_and_ukf_are_registered_with_margins():
 
 
 def test_ukf_tracks_a_slow_recording_and_records_its_choice():
-    from comparisons.ukf import UKFConfig
-    from comparisons.ukf import estimate as ukf
+    from baroinv.baroreflex.estimators.ukf import UKFConfig
+    from baroinv.baroreflex.estimators.ukf import estimate as ukf
 
     rec = next(scenario("slow", duration_s=200.0).recordings(1, seed=3))
     cfg = UKFConfig(q_grid=(0.25, 1.0, 4.0))
@@ -58,8 +57,8 @@ def test_ukf_tracks_a_slow_recording_and_records_its_choice():
 
 
 def test_ukf_uses_the_shrunk_likelihood_on_beat_held_heart_rate():
-    from comparisons.ukf import UKFConfig
-    from comparisons.ukf import estimate as ukf
+    from baroinv.baroreflex.estimators.ukf import UKFConfig
+    from baroinv.baroreflex.estimators.ukf import estimate as ukf
 
     held = next(scenario("beats", duration_s=200.0).recordings(1, seed=3))
     est = ukf(held, config=UKFConfig(q_grid=(0.25, 1.0, 4.0)))
@@ -71,9 +70,9 @@ def test_ukf_uses_the_shrunk_likelihood_on_beat_held_heart_rate():
 def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params, q_true):
     """Where P_sp is the filter's own random walk (intensity q_true [mmHg^2/s]) and the
     noise white, the cross-validated q is q_true to within a factor 2 (300 s at 5 Hz)."""
-    from baroreflex.simulate import simulate
-    from comparisons.ukf import UKFConfig
-    from comparisons.ukf import estimate as ukf
+    from baroinv.baroreflex.estimators.ukf import UKFConfig
+    from baroinv.baroreflex.estimators.ukf import estimate as ukf
+    from baroinv.baroreflex.model.simulate import simulate
 
     rng = np.random.default_rng([1, int(10 * q_true)])
     t = np.arange(0.0, 300.0 + 1e-9, 0.01)
@@ -86,8 +85,8 @@ def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params, 
 
 
 def test_ukf_falls_back_to_the_likelihood_where_too_few_samples_can_be_held_out(params):
-    from comparisons.ukf import MIN_HELD_OUT, UKFConfig
-    from comparisons.ukf import estimate as ukf
+    from baroinv.baroreflex.estimators.ukf import MIN_HELD_OUT, UKFConfig
+    from baroinv.baroreflex.estimators.ukf import estimate as ukf
 
     H, P = equilibrium(95.0, params)
     t = np.arange(MIN_HELD_OUT * 5 - 1) * 0.2
@@ -97,7 +96,7 @@ def test_ukf_falls_back_to_the_likelihood_where_too_few_samples_can_be_held_out(
 
 
 def test_ukf_config_refuses_an_unknown_rule():
-    from comparisons.ukf import UKFConfig
+    from baroinv.baroreflex.estimators.ukf import UKFConfig
 
     with pytest.raises(ValueError, match="q_rule"):
         UKFConfig(q_rule="gcv")
@@ -106,10 +105,10 @@ def test_ukf_config_refuses_an_unknown_rule():
 
 
 def test_static_window_candidates_start_at_the_floor():
-    from baroreflex.adaptive import WindowChoice
-    from baroreflex.static_inverse import MIN_WINDOW_S, StaticConfig
-    from baroreflex.static_inverse import estimate as static_estimate
-    from baroreflex.synthetic import scenario
+    from baroinv.baroreflex.data.synthetic import scenario
+    from baroinv.baroreflex.estimators.adaptive import WindowChoice
+    from baroinv.baroreflex.estimators.static import MIN_WINDOW_S, StaticConfig
+    from baroinv.baroreflex.estimators.static import estimate as static_estimate
 
     assert min(StaticConfig().window.grid_s) >= MIN_WINDOW_S
     rec = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
@@ -121,8 +120,12 @@ def test_static_window_candidates_start_at_the_floor():
 def test_static_window_floor_is_longer_on_beat_held_heart_rate():
     from dataclasses import replace
 
-    from baroreflex.static_inverse import BEAT_HELD_MIN_WINDOW_S, MIN_WINDOW_S, StaticConfig
-    from baroreflex.synthetic import Fast
+    from baroinv.baroreflex.data.synthetic import Fast
+    from baroinv.baroreflex.estimators.static import (
+        BEAT_HELD_MIN_WINDOW_S,
+        MIN_WINDOW_S,
+        StaticConfig,
+    )
 
     held = next(Fast(duration_s=300, beats=True, noise_bpm=0.5, beat_jitter_s=0.003,
                      ectopic_rate=0.02)  # the beat-held kind of the mixed class

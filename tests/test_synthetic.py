@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
-
-from baroreflex.synthetic import (
+from baroinv.baroreflex.data.synthetic import (
     SyntheticConfig,
     beat_times,
     generate,

@@ -2,13 +2,17 @@
 
 import numpy as np
 import pytest
-
-from baroreflex.model import equilibrium, rates
-from baroreflex.parameters import Parameters
-from baroreflex.simulate import simulate
-from baroreflex.units import hz_to_bpm
-from baroreflex.wiener_inverse import band_average, linearise, operating_setpoint, spectrum_estimate
-from comparisons.wiener_reference import wiener_setpoint
+from baroinv.baroreflex.estimators.wiener import (
+    band_average,
+    linearise,
+    operating_setpoint,
+    spectrum_estimate,
+)
+from baroinv.baroreflex.model.equations import equilibrium, rates
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.model.simulate import simulate
+from baroinv.baroreflex.model.units import hz_to_bpm
+from baroinv.comparisons.studies.wiener_reference import wiener_setpoint
 
 P = Parameters()
 
@@ -81,7 +85,7 @@ def test_genie_spectrum_needs_the_truth():
 
 
 def test_operating_setpoint_outside_the_model_is_an_error_or_the_nearest_end():
-    from baroreflex.wiener_inverse import SETPOINT_RANGE
+    from baroinv.baroreflex.estimators.wiener import SETPOINT_RANGE
 
     with pytest.raises(ValueError, match="not an equilibrium"):
         operating_setpoint(np.full(10, 5.0), P)
@@ -91,9 +95,9 @@ def test_operating_setpoint_outside_the_model_is_an_error_or_the_nearest_end():
 def test_method_recovers_p_and_psp_of_a_small_oscillation(params):
     """The registered method on clean simulated heart rate: P_sp and P come back to a few
     percent of a 1 mmHg oscillation (P through the linear transfer G_P)."""
-    from baroreflex import methods
-    from baroreflex.recording import Recording
-    from baroreflex.wiener_inverse import WienerConfig
+    from baroinv.baroreflex.data.recording import Recording
+    from baroinv.baroreflex.estimators import registry as methods
+    from baroinv.baroreflex.estimators.wiener import WienerConfig
 
     t_fine = np.arange(0.0, 400.0 + 1e-9, 0.01)
     Psp = 100.0 + 1.0 * np.sin(2 * np.pi * 0.08 * t_fine)
