@@ -1,0 +1,3 @@
+from baroinv.cli import console
+
+console()

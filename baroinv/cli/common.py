@@ -1,0 +1,128 @@
+"""What the command modules share: errors, exit codes, inputs, the config file, options."""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import asdict
+from pathlib import Path
+
+from baroinv.baroreflex.config import (
+    ConfigError,
+    check_sections,
+    from_mapping,
+    load_toml,
+)
+from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.run.batch import default_jobs
+
+EXIT_OK, EXIT_FAILED, EXIT_INTERRUPTED = 0, 1, 130
+
+
+class CLIError(Exception):
+    """A user-facing error: printed as one line, exit status 1."""
+
+
+
+def collect_inputs(inputs: list[str]) -> list[Path]:
+    """Files as given, folders expanded to their ``*.csv`` (sorted; hidden files and the
+    ``<name>.events.csv`` beside a recording skipped)."""
+    paths: list[Path] = []
+    for item in inputs:
+        p = Path(item)
+        if p.is_dir():
+            found = sorted(f for f in p.glob("*.csv") if not f.name.startswith(".")
+                           and not f.name.endswith(".events.csv"))
+            if not found:
+                raise CLIError(f"{p}: folder holds no .csv recordings")
+            paths += found
+        elif p.name.endswith(".events.csv"):
+            continue  # a recording's events (e.g. from a shell glob), not a recording
+        elif p.exists():
+            paths.append(p)
+        else:
+            raise CLIError(f"{p}: no such file or folder")
+    seen: dict[str, Path] = {}
+    for p in paths:
+        if p.stem in seen and seen[p.stem] != p:
+            raise CLIError(f"{p}: same name as {seen[p.stem]}; outputs would collide")
+        seen[p.stem] = p
+    return paths
+
+
+#: Sections a config file may hold beside each registered method's own (each command reads
+#: the ones it needs).
+CONFIG_SECTIONS = ("params", "piisne_train", "amortized_train", "stability")
+
+
+def config_sections() -> tuple[str, ...]:
+    return (*CONFIG_SECTIONS, *(m.section for m in methods.all_methods()))
+
+
+def load_config(path: str | None) -> dict:
+    if not path:
+        return {}
+    config = load_toml(path)
+    check_sections(config, config_sections(), path)
+    return config
+
+
+def params_from(config: dict) -> Parameters:
+    return from_mapping(Parameters, config.get("params", {}), "[params] ")
+
+
+def method_config(method: str, config: dict, params: Parameters | None = None):
+    """The method's typed config; with ``params``, also refused when A_stab is empty."""
+    m = methods.get(method)
+    cls, section = m.config_class, m.section
+    cfg = from_mapping(cls, config.get(section, {}), f"[{section}] ")
+    if params is not None:
+        check_margins(cfg, params, f"[{section}] ")
+    return cfg
+
+
+def check_margins(cfg, params: Parameters, where: str) -> None:
+    from baroinv.baroreflex.model.left_inverse import empty_A_stab_problems
+
+    problems = empty_A_stab_problems(cfg, params)
+    if problems:
+        raise ConfigError(f"{where}{problems[0]}")
+
+
+def band_level(value: float) -> float:
+    """``--band LEVEL``: the central band's probability, 0 for no band."""
+    if not 0.0 <= value < 1.0:
+        raise CLIError(f"--band: the level must be in [0, 1) (0 turns bands off), got {value:g}")
+    return float(value)
+
+
+def add_band_option(p) -> None:
+    p.add_argument("--band", type=float, metavar="LEVEL",
+                   help="central credible band of P and P_sp written as P_lo,P_hi,Psp_lo,"
+                   "Psp_hi (ocp; default 0.9, 0 turns it off)")
+
+
+
+def add_inputs(p, help_text: str = "recording CSVs or folders"):
+    p.add_argument("inputs", nargs="+", metavar="INPUT", help=help_text)
+
+
+
+def parent_parsers() -> dict[str, argparse.ArgumentParser]:
+    """Options shared by several commands, defined once (argparse parents)."""
+    from baroinv.baroreflex.run.plotting import FORMATS
+
+    progress = argparse.ArgumentParser(add_help=False)
+    progress.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    jobs = argparse.ArgumentParser(add_help=False)
+    jobs.add_argument("--jobs", type=int, default=default_jobs(),
+                      help="parallel worker processes (default: all cores)")
+    figures = argparse.ArgumentParser(add_help=False)
+    figures.add_argument("--format", choices=FORMATS, default=None,
+                         help="figure format (default png)")
+    return {"progress": progress, "jobs": jobs, "figures": figures}
+
+
+def plain_data(cfg) -> dict:
+    """A config dataclass as nested plain data (for from_mapping)."""
+    return asdict(cfg)
