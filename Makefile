@@ -22,11 +22,9 @@ test: $(STAMP)
 	$(PY) -m ruff check .
 	$(PY) -m pytest -q
 
+# Runs the benchmark scripts (about 40 min on 2 cores) and writes docs/benchmarks.md.
 bench: $(STAMP)
-	$(PY) -m baroinv.comparisons.bench.algebraic
-	$(PY) -m baroinv.comparisons.bench.ocp
-	$(PY) -m baroinv.comparisons.bench.piisne
-	$(PY) -m baroinv.comparisons.bench.scenarios
+	$(PY) -m baroinv.comparisons.bench.report --out docs/benchmarks.md
 
 clean:
 	rm -rf $(VENV) demo-output .pytest_cache
