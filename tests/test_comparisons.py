@@ -64,10 +64,12 @@ def test_compare_writes_every_file(recs, tmp_path):
 def test_ablation_variant_trains_without_the_li_loss(recs, params):
     from baroinv.comparisons.studies.benchmark import ABLATION, run_method
 
-    est = run_method(ABLATION, recs[0], {"params": params, "weights": None, "gains": None,
+    est = run_method(ABLATION, recs[0], {"params": params, "files": {},
                                          "params_by_recording": {}})
-    assert est.config["use_li_loss"] is False and est.method == "piisne"
+    assert est.config["use_li_loss"] is False and est.method == ABLATION
     assert est.extra["train_seconds"] > 0
+    n = len(recs[0]) // 2  # trained on the first half, and says so for the scoring
+    assert est.extra["trained_on_s"] == [recs[0].t[0], recs[0].t[n - 1]]
 
 
 def test_events_come_from_metadata_or_the_file_beside_the_recording(tmp_path):

@@ -27,12 +27,40 @@ NOMINAL_LEVELS_NOTE = ("levels of P and P_sp rest on nominal H0 and DeltaV (not 
                        "(a pressure reference) or a [params] table")
 
 
-def build_config(method: str, table: dict | None = None, **overrides):
-    """The config of registered ``method``: its TOML ``table`` (nested dicts), then
-    ``overrides`` by field name (see :func:`baroinv.baroreflex.config.override`)."""
+def build_config(method: str, table: dict | None = None, *, files: dict | None = None,
+                 band: float | None = None, **overrides):
+    """The config of registered ``method``: its TOML ``table`` (nested dicts), then the files
+    it declares (``files`` maps an option of ``Method.file_options``, e.g. "weights", to a
+    path; options the method does not read are ignored), then ``band`` (the credible band's
+    level, for methods with one), then ``overrides`` by field name (see
+    :func:`baroinv.baroreflex.config.override`). Every command and the API build a method's
+    config here."""
+    from baroinv.baroreflex.config import has_setting
+
     m = methods.get(method)
     cfg = from_mapping(m.config_class, dict(table or {}), f"[{m.section}] ")
-    return override(cfg, **overrides) if overrides else cfg
+    named = {field: (files or {})[option] for option, field in m.file_options
+             if (files or {}).get(option)}
+    if band is not None and has_setting(m.config_class, "level"):
+        named["level"] = band
+    named |= overrides
+    return override(cfg, **named) if named else cfg
+
+
+def reuse_key(method: str, config, params: dict, input_sha256: str,
+              calibration: dict | None = None, cuff: str | None = None) -> str:
+    """The key under which a result of ``method`` with ``config`` may be reused
+    (:mod:`baroinv.baroreflex.run.result_key`): every setting but verbosity, the parameters,
+    the calibration and, by content, the files the method's config names and the cuff."""
+    from baroinv.baroreflex.config import has_setting
+    from baroinv.baroreflex.run.result_key import result_key
+
+    m = methods.get(method)
+    quiet = override(config, verbose=False) if has_setting(m.config_class, "verbose") else config
+    files = {option: getattr(config, field, None) or None for option, field in m.file_options}
+    files["cuff"] = cuff
+    return result_key(method, asdict(quiet), params, input_sha256, calibration=calibration,
+                      files=files)
 
 
 def estimate_recording(recording: Recording, method="algebraic", *,
@@ -125,12 +153,11 @@ def solve_file(path, method: str, outdir, params_dict: dict, config_dict: dict, 
     """
     from pathlib import Path
 
-    from baroinv.baroreflex.config import has_setting
     from baroinv.baroreflex.data.recording import RecordingError, read_recording_csv
     from baroinv.baroreflex.run.batch import TaskResult
     from baroinv.baroreflex.run.calibration import read_cuff_file
     from baroinv.baroreflex.run.estimate_files import estimate_paths, write_estimate
-    from baroinv.baroreflex.run.result_key import recording_sha256, result_key, stored_key
+    from baroinv.baroreflex.run.result_key import recording_sha256, stored_key
 
     path, outdir = Path(path), Path(outdir)
     name = path.stem
@@ -142,11 +169,8 @@ def solve_file(path, method: str, outdir, params_dict: dict, config_dict: dict, 
     m = methods.get(method)
     config = from_mapping(m.config_class, config_dict, f"[{m.section}] ")
     digest = recording_sha256(rec)
-    quiet = override(config, verbose=False) if has_setting(m.config_class, "verbose") else config
-    key = result_key(method, asdict(quiet), params_dict, digest, calibration=calibration,
-                     files={"weights": config_dict.get("weights"),
-                            "gains": config_dict.get("gains_file"),
-                            "cuff": (calibration or {}).get("cuff")})
+    key = reuse_key(method, config, params_dict, digest, calibration=calibration,
+                    cuff=(calibration or {}).get("cuff"))
     if not force and stored_key(json_path) == key:
         return TaskResult(name, "skipped", "same method, config, parameters and input")
     cal, reference = None, None

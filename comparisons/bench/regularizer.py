@@ -18,11 +18,10 @@ import time
 from collections import defaultdict
 
 import numpy as np
-from baroinv.baroreflex.config import override
 from baroinv.baroreflex.data.synthetic import SCENARIOS, scenario
-from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.run.batch import TaskResult, run_batch
+from baroinv.baroreflex.run.pipeline import build_config, estimate_recording
 
 #: column -> (registered method, OCP regulariser or None for the method's default)
 COLUMNS = {"static": ("static", None), "algebraic": ("algebraic", None),
@@ -48,10 +47,9 @@ def recording_task(rec) -> TaskResult:
     rows = []
     for tag, params in variants:
         for column, (name, regularizer) in COLUMNS.items():
-            m = methods.get(name)
-            cfg = (m.default_config() if regularizer is None
-                   else override(m.default_config(), regularizer=regularizer))
-            est = m.estimate(rec, params=params, config=cfg)
+            cfg = (build_config(name) if regularizer is None
+                   else build_config(name, regularizer=regularizer))
+            est = estimate_recording(rec, name, params=params, config=cfg)
             row = {"scenario": rec.metadata["scenario"], "seed": rec.metadata["seed"],
                    "recording": rec.name, "params": tag, "column": column, "ok": est.ok}
             if est.ok:

@@ -1,14 +1,15 @@
 """``baroinv compare``: every estimator on the same recordings, one report.
 
-All methods go through one interface, ``run_method(name, recording) -> Estimate``; the report
-code never special-cases a method. Results are cached under ``DIR/estimates/<method>/`` so
-a rerun resumes; one is reused only when its key (``baroinv.baroreflex.run.result_key``: method,
-parameters, weights or gains by content, recording content) matches. PIISNE without
-``--weights`` is trained within each recording on its first half and every method is then
-scored on the second half (the same samples for all); with ``--weights`` every method is
-scored on the whole recording (trimmed as in ``baroinv.baroreflex.estimators.metrics``). The SMO
-without
-``--gains`` is calibrated jointly on the inputs first.
+Every method goes through the pipeline ``baroinv solve`` and ``baroinv.estimate`` use
+(:func:`baroinv.baroreflex.run.pipeline.estimate_recording`), with its config built the same
+way; the report code never special-cases a method. Results are cached under
+``DIR/estimates/<method>/`` so a rerun resumes; one is reused only when its key
+(:func:`baroinv.baroreflex.run.pipeline.reuse_key`: method, config, parameters, files by
+content, recording content) matches. Methods that train within each recording
+(``piisne_per_recording``, ``piisne_no_li``: on its first half) say so in the estimate, and
+then every method is scored on the samples after it (the same samples for all); otherwise on
+the whole recording (trimmed as in :mod:`baroinv.baroreflex.estimators.metrics`). The SMO
+without ``--gains`` is calibrated jointly on the inputs first.
 """
 
 from __future__ import annotations
@@ -17,22 +18,21 @@ import json
 from pathlib import Path
 
 import numpy as np
-from baroinv.baroreflex.config import has_setting, override
 from baroinv.baroreflex.data.atomic import write_text_atomic
 from baroinv.baroreflex.data.recording import Recording
-from baroinv.baroreflex.estimators import registry as methods
+from baroinv.baroreflex.estimators import registry
 from baroinv.baroreflex.estimators.metrics import score
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.run.batch import TaskResult, run_batch
 from baroinv.baroreflex.run.estimate_files import estimate_paths, read_estimate, write_estimate
-from baroinv.baroreflex.run.result_key import recording_sha256, result_key, stored_key
-from baroinv.baroreflex.run.segments import estimate_in_segments
+from baroinv.baroreflex.run.pipeline import build_config, estimate_recording, reuse_key
+from baroinv.baroreflex.run.result_key import recording_sha256, stored_key
 from baroinv.comparisons.studies.band_report import band_row, band_section
 
 PAPER_TABLE3 = {"H": "0.04 ± 0.02", "P": "0.046 ± 0.03", "Psp": "0.1 ± 0.05"}  # PIISNE SMAPE
-METHODS = ("algebraic", "ocp", "piisne", "smo", "static", "ukf", "wiener")
 #: Optional: PIISNE trained without L_ID (the ablation of paper section IX.A).
 ABLATION = "piisne_no_li"
+PER_RECORDING = "piisne_per_recording"
 
 
 def recording_params(rec: Recording, params: Parameters, window_s: float) -> Parameters:
@@ -44,41 +44,23 @@ def recording_params(rec: Recording, params: Parameters, window_s: float) -> Par
 
 
 def run_method(method: str, rec: Recording, setup: dict):
-    """The single call every method goes through."""
+    """The single call every method goes through: the pipeline that ``solve`` and
+    ``baroinv.estimate`` use (segments, estimate, honest levels, bands), with the method's
+    config built from its TOML table, its declared files and the band level."""
+    params = setup["params_by_recording"].get(rec.name, setup["params"])
+    return estimate_recording(rec, method, params=params, config=method_config(method, setup))
 
-    setup = {**setup, "params": setup["params_by_recording"].get(rec.name, setup["params"])}
 
-    if method == ABLATION or (method == "piisne" and not setup.get("weights")):
-        from baroinv.neural.estimator import PIISNE
-        from baroinv.neural.train import PIISNEConfig, TrainingCollapsed
-
-        n = len(rec) // 2
-        cfg = PIISNEConfig(train_samples=n, use_li_loss=method != ABLATION)
-        try:
-            model = PIISNE(cfg, setup["params"]).fit(rec.slice(0, n), progress=False)
-        except TrainingCollapsed as err:
-            raise ValueError(f"{rec.name}: {err}") from None
-        est = model.estimate(rec)
-        est.extra["train_seconds"] = model.info["seconds"]
-        est.seconds += model.info["seconds"]  # compute of this estimate includes training
-        return est
-    m = methods.get(method)
-    fn, cls = m.estimate, m.config_class
-    kw = {"weights": setup["weights"]} if method == "piisne" else (
-        {"gains_file": setup["gains"]} if method == "smo" else {})
-    config = cls(**kw)
-    if setup.get("band") is not None and has_setting(cls, "level"):
-        config = override(config, level=setup["band"])
-    return estimate_in_segments(fn, rec, params=setup["params"], config=config)
+def method_config(method: str, setup: dict):
+    return build_config(method, setup.get("tables", {}).get(registry.get(method).section),
+                        files=setup["files"], band=setup.get("band"))
 
 
 def _task(method, rec, setup, outdir) -> TaskResult:
     _, json_path = estimate_paths(outdir, rec.name)
     params = setup["params_by_recording"].get(rec.name, setup["params"])
-    files = {"weights": setup["weights"]} if method == "piisne" else (
-        {"gains": setup["gains"]} if method == "smo" else {})
-    band = {} if setup.get("band") is None else {"band": setup["band"]}
-    key = result_key(method, band, params.to_dict(), recording_sha256(rec), files=files)
+    key = reuse_key(method, method_config(method, setup), params.to_dict(),
+                    recording_sha256(rec))
     if stored_key(json_path) == key:
         return TaskResult(f"{method}/{rec.name}", "skipped")
     est = run_method(method, rec, setup)
@@ -89,11 +71,19 @@ def _task(method, rec, setup, outdir) -> TaskResult:
     return TaskResult(f"{method}/{rec.name}", "done")
 
 
-def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=None,
+def compare(recordings, out, methods=None, weights=None, gains=None, params=None,
             jobs=2, progress=True, force=False, calibrate: bool = False,
             calibration_window: float = 60.0, oracle: bool = True,
-            band: float | None = None) -> dict:
-    """Run ``methods`` on ``recordings`` and write the report into ``out``.
+            band: float | None = None, tables: dict | None = None) -> dict:
+    """Run ``methods`` (default :func:`default_methods`) on ``recordings`` and write the report
+    into ``out``; returns the result dict also written to ``metrics.json`` (rows per method
+    and recording, the aggregate, the scenario section, failures).
+
+    Every estimate goes through the pipeline ``solve`` uses, so a method means the same here
+    as there (``piisne``: the shipped network, or ``weights``). ``weights`` / ``gains``: the
+    files of the methods that declare them; ``tables``: TOML tables by section (``--config``).
+    When a method trains on part of each recording (``extra["trained_on_s"]``, e.g.
+    ``piisne_per_recording``) every method is scored on the samples after that part.
 
     Recordings of a scenario folder (metadata ``scenario``, from its manifest) also get the
     per-scenario section: each method's default next to its oracle-tuned setting and, for
@@ -102,6 +92,7 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
     default when None); coverage and width are tabulated per method and scenario."""
     from baroinv.baroreflex.estimators import smo
 
+    methods = tuple(default_methods() if methods is None else methods)
     p = params or Parameters()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -112,8 +103,8 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
         smo.save_gains(gains, g, gains_info)
     by_recording = ({r.name: recording_params(r, p, calibration_window) for r in recordings}
                     if calibrate else {})  # once per recording, shared by every method
-    setup = {"params": p, "weights": weights, "gains": gains,
-             "params_by_recording": by_recording, "band": band}
+    setup = {"params": p, "files": {"weights": weights, "gains": gains},
+             "params_by_recording": by_recording, "band": band, "tables": dict(tables or {})}
     tasks = []
     for m in methods:
         d = out / "estimates" / m
@@ -122,19 +113,25 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
                 f.unlink()
         tasks += [(f"{m}/{r.name}", (m, r, setup, d)) for r in recordings]
     summary = run_batch(_task, tasks, jobs=jobs, progress=progress, desc="compare")
-    held_out = ABLATION in methods or ("piisne" in methods and not weights)
-    rows = []
     failed = {res.name for res in summary.failures}  # an older result left there is not used
+    ests = {}
     for m in methods:
         for r in recordings:
             d = out / "estimates" / m
-            if f"{m}/{r.name}" in failed or not estimate_paths(d, r.name)[1].exists():
+            if f"{m}/{r.name}" not in failed and estimate_paths(d, r.name)[1].exists():
+                ests[m, r.name] = read_estimate(d, r.name)
+    trained_until = _trained_until(ests)
+    rows = []
+    for m in methods:
+        for r in recordings:
+            est = ests.get((m, r.name))
+            if est is None:
                 rows.append({"method": m, "recording": r.name, "failed": True})
                 continue
-            est = read_estimate(d, r.name)
             row = {"method": m, "recording": r.name, "failed": False,
                    "seconds": est.seconds}
-            row |= _scores(r, est, held_out, calibration_window if calibrate else 0.0)
+            row |= _scores(r, est, trained_until.get(r.name),
+                           calibration_window if calibrate else 0.0)
             row |= band_row(est, r)
             if m == "smo":
                 row |= smo.physiology_report(est, None if r.Psp is None else
@@ -149,8 +146,8 @@ def compare(recordings, out, methods=METHODS, weights=None, gains=None, params=N
               "failures": [{"task": f.name, "message": f.message} for f in summary.failures],
               "smo_gains": json.loads(Path(gains).read_text()) if gains else None,
               "weights": weights,
-              "scored_on": "second half (PIISNE trained on the first)" if held_out
-              else "whole recording (trimmed)"}
+              "scored_on": ("samples after the span a per-recording method trained on"
+                            if trained_until else "whole recording (trimmed)")}
     _write_outputs(out, recordings, methods, result)
     return result
 
@@ -177,10 +174,29 @@ def _scenario_study(recordings, methods, out, setup, jobs, progress) -> dict:
             "failures": [{"task": f.name, "message": f.message} for f in summary.failures]}
 
 
-def _scores(rec, est, held_out, skip_s: float = 0.0) -> dict:
+def default_methods() -> tuple[str, ...]:
+    """Every registered method but the L_ID ablation (asked for by name)."""
+    return tuple(m for m in registry.names() if m != ABLATION)
+
+
+#: the default of ``--methods`` (every method registered when the study was imported)
+METHODS = default_methods()
+
+
+def _trained_until(ests: dict) -> dict[str, float]:
+    """Per recording, the end [s] of the longest span a method trained on (none: absent)."""
+    until: dict[str, float] = {}
+    for (_, name), est in ests.items():
+        span = est.extra.get("trained_on_s")
+        if span:
+            until[name] = max(until.get(name, -np.inf), float(span[1]))
+    return until
+
+
+def _scores(rec, est, trained_until: float | None = None, skip_s: float = 0.0) -> dict:
     out = {}
     t = est.t
-    mask = t >= t[0] + (t[-1] - t[0]) / 2 if held_out else np.ones(t.size, bool)
+    mask = t > trained_until if trained_until is not None else np.ones(t.size, bool)
     mask &= t >= t[0] + skip_s  # never score the calibration window
     for v in ("H", "P", "Psp"):
         truth = getattr(rec, v)
@@ -264,12 +280,11 @@ def _write_outputs(out, recordings, methods, result):
                   f"{_cell(a, 'Psp_total_variation_per_min')} mmHg/min against "
                   f"{_cell(a, 'true_total_variation_per_min')} in the truth; fraction of time "
                   f"outside 40-200 mmHg {_cell(a, 'frac_Psp_outside_40_200')}."]
-    if ABLATION in methods and "piisne" in methods:
-        a, b = agg["piisne"], agg[ABLATION]
+    if ABLATION in methods and PER_RECORDING in methods:
+        a, b = agg[PER_RECORDING], agg[ABLATION]
         lines += ["", "## Ablation: PIISNE with and without L_ID", "",
-                  "Both trained within each recording on its first half"
-                  + (" (the with-L_ID row uses --weights instead)" if result.get("weights")
-                     else "") + "; collapsed runs count as failures.", "",
+                  "Both trained within each recording on its first half; collapsed runs "
+                  "count as failures.", "",
                   "| variant | failed / collapsed | SMAPE H | SMAPE P | SMAPE P_sp | NRMSE P_sp |",
                   "|---|---|---|---|---|---|"]
         for label, x in (("with L_ID", a), ("without L_ID", b)):

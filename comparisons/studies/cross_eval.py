@@ -26,6 +26,7 @@ import numpy as np
 from baroinv.baroreflex.data.atomic import atomic_path
 from baroinv.baroreflex.data.recording import Recording
 from baroinv.baroreflex.run.batch import TaskResult, run_batch
+from baroinv.baroreflex.run.pipeline import build_config, estimate_recording
 
 LF, HF = (0.04, 0.15), (0.15, 0.4)
 
@@ -70,13 +71,10 @@ REFERENCES = ("piisne_amortized", "static")
 def reference_rows(recordings: list[Recording], params, references=REFERENCES) -> list[dict]:
     """Rows of ``cross_long.csv`` for registered methods applied to every recording with
     their defaults (source = the method's name)."""
-    from baroinv.baroreflex.estimators import registry as methods
-
     rows = []
     for name in references:
-        method = methods.get(name)
         for tgt in recordings:
-            est = method.estimate(tgt, params, method.default_config())
+            est = estimate_recording(tgt, name, params=params)
             if est.ok:
                 rows += score_rows(name, tgt, est, float("nan"))
     return rows
@@ -93,8 +91,6 @@ def score_rows(source: str, target: Recording, est, outside: float) -> list[dict
 
 def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
                progress: bool = True, references=REFERENCES) -> dict:
-    from baroinv.neural.estimator import PIISNE
-
     out = Path(out)
     (out / "models").mkdir(parents=True, exist_ok=True)
     tasks = [(r.name, (r, cfg.to_dict(), params.to_dict(), str(out / "models" / f"{r.name}.pt")))
@@ -103,10 +99,11 @@ def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
                         desc="train (one model per source)")
     trained = [r for r, res in zip(recordings, summary.results, strict=True) if not res.failed]
     rows = []
-    for src in trained:
-        model = PIISNE.load(out / "models" / f"{src.name}.pt", device="cpu")
+    for src in trained:  # each source's network is the piisne method's weights
+        config = build_config("piisne", files={"weights": str(out / "models" / f"{src.name}.pt")},
+                              device="cpu")
         for tgt in recordings:
-            est = model.estimate(tgt)
+            est = estimate_recording(tgt, "piisne", config=config)
             rows += score_rows(src.name, tgt, est,
                                est.extra["frac_outside_training_H_range"])
     rows += reference_rows(recordings, params, references)
@@ -142,10 +139,11 @@ def cross_eval(recordings: list[Recording], cfg, params, out, jobs: int = 2,
         for label, pair in (("best", best), ("worst", worst)):
             if pair is None:
                 continue
-            model = PIISNE.load(out / "models" / f"{pair[0]}.pt", device="cpu")
             tgt = by_name[pair[1]]
-            figs.offdiag(out / f"{label}_offdiag.png", tgt, model.estimate(tgt), pair, label,
-                         band_energies)
+            weights = str(out / "models" / f"{pair[0]}.pt")
+            est = estimate_recording(tgt, "piisne", config=build_config(
+                "piisne", files={"weights": weights}, device="cpu"))
+            figs.offdiag(out / f"{label}_offdiag.png", tgt, est, pair, label, band_energies)
     return {"rows": rows, "failures": [r.name for r in summary.failures],
             "sources": sources, "columns": columns, "targets": names, "matrices": matrices,
             "train_seconds": [r.info.get("seconds") for r in summary.results if not r.failed]}

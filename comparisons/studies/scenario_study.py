@@ -75,23 +75,27 @@ def study_recording(rec, method: str, params: Parameters, oracle: bool = True,
                     default_est=None) -> list[dict]:
     """Rows for one recording and method: the default (``default_est`` when already computed
     with the defaults), the oracle, and with the true parameters."""
-    m = methods.get(method)
+    from baroinv.baroreflex.run.pipeline import estimate_recording
+
+    def run(config=None, p=params):  # the pipeline every command uses
+        return estimate_recording(rec, method, params=p, config=config)
+
     scenario = rec.metadata.get("scenario", "recordings")
     base = {"scenario": scenario, "recording": rec.name}
-    est = default_est if default_est is not None else m.estimate(rec, params=params)
+    est = default_est if default_est is not None else run()
     rows = [{**base, "method": method, **_scores(est)}]
     grid = oracle_configs(method) if oracle else []
     if grid:
         best = None
         for label, cfg in grid:
-            s = _scores(m.estimate(rec, params=params, config=cfg))
+            s = _scores(run(cfg))
             if not s["failed"] and (best is None or s["Psp_smape"] < best["Psp_smape"]):
                 best = {**s, "setting": label}
         rows.append({**base, "method": f"{method} oracle", **(best or {"failed": True})})
     true = rec.metadata.get("true_params")
     if true and Parameters(**true) != params:
         rows.append({**base, "method": f"{method}@true",
-                     **_scores(m.estimate(rec, params=Parameters(**true)))})
+                     **_scores(run(p=Parameters(**true)))})
     return rows
 
 

@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 from baroinv.baroreflex.data.atomic import atomic_path, write_text_atomic
-from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.estimators.metrics import score
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.run.calibration import Calibration, calibrate, cuff_readings
+from baroinv.baroreflex.run.pipeline import estimate_recording
 from baroinv.baroreflex.run.plotting import save_figure, subplots
 from matplotlib import colormaps
 
@@ -44,10 +44,8 @@ CHANGE_BLOCK_S = 10.0
 
 
 def _estimate(method, rec, params):
-
-    m = methods.get(method)
-    fn, cls = m.estimate, m.config_class
-    return fn(rec, params=params, config=cls())
+    """The pipeline every command uses; the pressure stays held out (estimators read H)."""
+    return estimate_recording(rec, method, params=params)
 
 
 def agreement(t, truth, estimate, block_s: float = CHANGE_BLOCK_S) -> dict:

@@ -1,0 +1,85 @@
+"""One pipeline: every registered method gives the same estimate through ``compare``'s path,
+``solve``'s path and ``baroinv.estimate``, and ``piisne`` means the same in all three."""
+
+import numpy as np
+import pytest
+from baroinv.baroreflex.data.recording import read_recording_csv, write_recording_csv
+from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators import registry
+from baroinv.baroreflex.estimators.smo import SMOGains, save_gains
+from baroinv.baroreflex.run.estimate_files import read_estimate
+from baroinv.baroreflex.run.pipeline import solve_file
+
+#: small trainings for the per-recording networks, the same table on every path
+TABLES = {name: {"network": {"lbfgs_iterations": 20, "adam_epochs": 1}}
+          for name in ("piisne_per_recording", "piisne_no_li")}
+
+
+@pytest.fixture(scope="module")
+def paths(tmp_path_factory):
+    """One 120 s recording at 5 Hz on disk, and a gains file for the SMO (compare would
+    otherwise calibrate gains jointly on its inputs, which solve does not)."""
+    root = tmp_path_factory.mktemp("contract")
+    rec = next(generate(1, seed=21, config=SyntheticConfig(duration_s=120, fs_hz=5,
+                                                           noise_bpm=0.5)))
+    rec.name = "rec"
+    write_recording_csv(rec, root / "rec.csv")
+    save_gains(str(root / "gains.json"), SMOGains(), {"note": "defaults"})
+    return read_recording_csv(root / "rec.csv"), root  # what solve reads, to the last digit
+
+
+@pytest.fixture(scope="module")
+def compared(paths):
+    from baroinv.comparisons.studies.benchmark import compare
+
+    rec, root = paths
+    res = compare([rec], root / "compare", methods=tuple(registry.names()),
+                  gains=str(root / "gains.json"), jobs=1, progress=False, oracle=False,
+                  tables=TABLES)
+    return res, root / "compare" / "estimates"
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_compare_and_solve_give_the_same_estimate(name, paths, compared):
+    rec, root = paths
+    res, estimates = compared
+    assert not [f for f in res["failures"] if f["task"].startswith(f"{name}/")]
+    table = dict(TABLES.get(name, {}))
+    for option, field in registry.get(name).file_options:
+        if option == "gains":
+            table[field] = str(root / "gains.json")
+    out = root / "solve" / name
+    task = solve_file(root / "rec.csv", name, out, {}, table, force=True, plot=False)
+    assert task.status == "done", task.message
+    a, b = read_estimate(estimates / name, "rec"), read_estimate(out, "rec")
+    assert a.method == b.method == name and a.status == b.status
+    for col in ("P", "Psp", "s", "H"):
+        assert np.allclose(getattr(a, col), getattr(b, col), rtol=1e-9, atol=1e-9), col
+    assert np.array_equal(a.flags, b.flags)
+    assert sorted(a.bands) == sorted(b.bands)
+
+
+def test_piisne_in_compare_is_the_network_solve_uses(paths, compared):
+    """``piisne`` is the shipped network everywhere; the per-recording protocol has its own
+    name, trains on the first half, and moves every method's scoring after it."""
+    import baroinv
+
+    rec, _ = paths
+    res, estimates = compared
+    shipped = baroinv.estimate(rec, "piisne")
+    assert np.allclose(read_estimate(estimates / "piisne", "rec").Psp, shipped.Psp,
+                       rtol=1e-9, atol=1e-9)
+    assert "trained_on_s" not in shipped.extra
+    trained = read_estimate(estimates / "piisne_per_recording", "rec")
+    assert trained.extra["trained_on_s"][1] < rec.t[-1] / 2 + 1
+    assert res["scored_on"].startswith("samples after")
+
+
+def test_without_a_training_method_every_method_is_scored_on_the_whole_recording(paths):
+    from baroinv.comparisons.studies.benchmark import compare
+
+    rec, root = paths
+    res = compare([rec], root / "whole", methods=("static",), jobs=1, progress=False,
+                  oracle=False)
+    assert res["scored_on"] == "whole recording (trimmed)"
+    assert res["aggregate"]["static"]["n"] == 1
