@@ -8,11 +8,14 @@ STAMP  := $(VENV)/.installed
 .PHONY: demo test lint bench clean
 
 # The exact CPU build of torch first (it lies on this machine's disk); the package itself
-# states a compatible range, which the installed wheel then satisfies.
+# states a compatible range, which the installed wheel then satisfies. The editable install
+# puts the checkout's root on sys.path (compat mode), so `import baroinv` finds this package
+# even from a script beside a clone folder named baroinv (a namespace package otherwise).
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check 'torch==2.13.0'
-	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,cluster,readers]'
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev,cluster,readers]' \
+		--config-settings editable_mode=compat
 	touch $(STAMP)
 
 demo: $(STAMP)
