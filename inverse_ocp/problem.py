@@ -9,9 +9,7 @@
                |ds/dt| <= M_sdot,  |dY/dt| <= M_Ydot                    (optional)
 
 rho is least squares or Huber; sigma [bpm] is the noise level of H, estimated from the data;
-the regulariser carries lambda / sigma because the best total-variation weight grows like
-sigma while the data term is normalised by sigma^2: measured, one lambda then serves 1 and
-3 bpm noise alike (``comparisons/bench/ocp.py``);
+the regulariser carries lambda / sigma so that one lambda serves every noise level;
 w(t) = 0 on samples flagged as artefacts; R is the total variation int |dP_sp/dt| dt
 ("tv", favours piecewise-constant P_sp), the total variation of the slope
 int |d2P_sp/dt2| dt ("tv2", favours piecewise-linear P_sp: ramps and plateaus), their sum
@@ -86,32 +84,32 @@ class Weighting:
 
     Attributes:
         lam: lambda, the weight of the slope's total variation (weighted by lambda / sigma);
-            None chooses it per recording from the data: lambda = lam_ref (w /
-            lam_window_ref_s) ^ lam_exponent with w the smoothing window chosen by
-            ``window`` (:mod:`baroinv.baroreflex.estimators.adaptive`; constants fitted across the
-            scenario
-            suite), times ``tv_lam_factor`` as far as the TV term is on (below).
+            None chooses it per recording: lam_ref (w / lam_window_ref_s) ^ lam_exponent, w
+            the smoothing window chosen by ``window``
+            (:mod:`baroinv.baroreflex.estimators.adaptive`), times ``tv_lam_factor`` as far as
+            the TV term is on.
         lam_tv: the weight of P_sp's own total variation in "tv2+tv" (weighted by
-            lam_tv / sigma, as lambda); None chooses it from the same window: ``tv_ref``
-            times the ramp rho(w) that rises from 0 at w = ``tv_on_s[0]`` to 1 at
-            ``tv_on_s[1]``, linear in log w. A short window says P_sp moves all the time
-            (Mayer and respiratory bands), where a flat-segment prior damps the
-            oscillations; a long one says ramps and plateaus, where it keeps the plateaus
-            flat that the slope's total variation alone lets wander. On the GCV grid
-            (..., 6.4, 8, 10, 12.7, 16, ... s) it is on from 12.7 s: fast recordings that
-            chose 8 or 10 s lost 11-29 % P_sp SMAPE to it (``comparisons/bench/scenarios.py``;
-            the sweeps are in the README). It is off, whatever the window, where the prior
-            mean m carries more than ``tv_mean_rms_max_mmHg`` RMS: P_sp then oscillates in
-            the Mayer and respiratory bands and is flat nowhere (a fast recording whose GCV
-            window was 12.7 s lost 56 % to it; m's RMS is 0.00-0.11 mmHg on slow, noisy and
-            mismatch recordings, 0.65-2.2 on fast ones).
+            lam_tv / sigma); None chooses it from the same window: ``tv_ref`` times a ramp
+            rho(w) from 0 at w = ``tv_on_s[0]`` to 1 at ``tv_on_s[1]``, linear in log w. A long
+            window says ramps and plateaus, which the TV of P_sp holds flat; a short one says
+            P_sp moves all the time, where it would damp the oscillations.
         noise_bpm: sigma [bpm]; None estimates it from the data
-        (:mod:`baroinv.baroreflex.estimators.noise`).
+            (:mod:`baroinv.baroreflex.estimators.noise`).
+        lam_ref, lam_window_ref_s [s], lam_exponent: lambda's rule from the window (0.5, 12.7 s,
+            1.5: fitted across the scenario suite).
+        tv_ref: lam_tv where the TV term is fully on (0.4).
+        tv_on_s: the windows [s] where the TV term starts and is fully on ((10, 12.7): on the
+            GCV grid it is on from 12.7 s; fast recordings choosing 8-10 s lost to it).
+        tv_lam_factor: lambda's factor where the TV term is on (0.5).
+        tv_mean_rms_max_mmHg: the TV term is off, whatever the window, where the prior mean m
+            carries more than this RMS [mmHg] (0.3: P_sp then oscillates and is flat nowhere).
         window: the per-recording smoothing-window choice (warm start, admissibility check,
             and lambda when ``lam`` is None).
         prior: the prior mean m of P_sp the regulariser is centred on, R(P_sp - m)
             (:mod:`baroinv.inverse_ocp.prior`); when one is used and ``lam`` is None, lambda is
             multiplied by ``prior.lam_factor``.
+
+    How these constants were measured: docs/measurements.md ("inverse_ocp/problem.py").
     """
 
     lam: float | None = None
@@ -173,14 +171,15 @@ class Weighting:
 
 @dataclass(frozen=True)
 class TranscriptionConfig:
-    """How the problem becomes an NLP. Defaults chosen by ``comparisons/bench/ocp.py``.
+    """How the problem becomes an NLP.
 
     Attributes:
-        scheme, degree: collocation ("trapezoidal", or "radau" of degree 1-3).
+        scheme, degree: collocation ("trapezoidal", the default: Radau was as accurate and
+            slower; or "radau" of degree 1-3).
         li_constraints: how C_LI (-V_H <= Y <= beta_H) and D >= eps_deg are imposed, always
-            as hard constraints. "bounds": at collocation points Y = Y(s) holds exactly, so
-            both reduce to an interval of s, imposed as bounds on q (exact, and 30 % faster
-            than rows). "explicit": as nonlinear constraint rows on Y and D.
+            as hard constraints. "bounds" (default): at collocation points Y = Y(s) holds
+            exactly, so both reduce to an interval of s, imposed as bounds on q (exact, and
+            faster than rows). "explicit": as nonlinear constraint rows on Y and D.
     """
 
     scheme: str = "trapezoidal"
@@ -201,11 +200,9 @@ class SolverOptions:
     """IPOPT's limits; ``verbose`` prints its log.
 
     ``min_refinement_steps`` and ``constr_mult_init_max`` are IPOPT options of the same
-    names, set below IPOPT's defaults (1 and 1000): iterative refinement of the Newton step
-    runs only when its residual asks for it, and the constraint multipliers start at zero
-    instead of a least-squares estimate (one factorisation fewer; the warm start is the
-    algebraic inverse). Same iterates and estimates on the scenario suite, about 15 % less
-    time (``comparisons/bench/ocp.py --sections solver``)."""
+    names, set below IPOPT's defaults (1 and 1000): the Newton step is refined only when its
+    residual asks for it, and the constraint multipliers start at zero (the warm start is
+    the algebraic inverse). Same estimates, less time."""
 
     max_iter: int = 200
     tol: float = 1e-8
@@ -226,19 +223,15 @@ class WindowConfig:
     NLP, blended linearly where they overlap.
 
     Attributes:
-        window_samples: the most samples one NLP holds. IPOPT takes more iterations on a
-            longer window (22 at 3000 samples, 25 at 10 667, 29 at 30 000 on the same
-            recording), so a long recording is cheapest per sample in windows of a few
-            thousand (``comparisons/bench/ocp.py --sections scaling``).
-        overlap_s: the time [s] neighbouring windows share. A window's edge moves the
-            estimate over a time set by the dynamics and the regulariser, not over a number
-            of samples: 60 s keeps the windowed P_sp within 3.3 % of the estimation error's
-            RMS of one solve over the whole recording, at 5 and at 10 Hz.
-        min_overlaps: the largest window is at least this many overlaps long, so where a
-            recording needs many windows the shared samples cost at most about
-            1 / (min_overlaps - 1) of the solve; at sampling rates above
-            ``window_samples / (min_overlaps * overlap_s)`` (6.7 Hz by default) the largest
-            window grows with the rate (no cap: 250 Hz gives windows of 150 000 samples).
+        window_samples: the most samples one NLP holds (4000: IPOPT takes more iterations on
+            a longer window, so a few thousand samples are cheapest per sample).
+        overlap_s: the time [s] neighbouring windows share (60 s: a window's edge moves the
+            estimate over a time, not a number of samples; 60 s keeps the windowed P_sp
+            within a few % of the estimation error of one solve).
+        min_overlaps: the largest window is at least this many overlaps long, so the shared
+            samples cost at most about 1 / (min_overlaps - 1) of the solve; at sampling rates
+            above ``window_samples / (min_overlaps * overlap_s)`` (6.7 Hz by default) the
+            largest window grows with the rate (no cap: 250 Hz gives 150 000 samples).
     """
 
     window_samples: int = 4000
@@ -286,12 +279,10 @@ class BandOptions:
 
     Attributes:
         level: probability of the central band (0.9); 0 turns bands off.
-        scale: calibration factor on the Laplace standard deviation, fitted on simulated
-            recordings (4 x 600 s per scenario slow/fast/beats/noisy and seed 600, 601: the
-            factor keeping every scenario's 90 % coverage furthest inside [0.85, 0.95]) and
-            validated on held-out seeds 700, 701, 800, 801 (``comparisons/bench/bands.py``).
-            It covers what the Laplace spread does not see: the regularisation bias on fast
-            set-point changes, and the prior mean's own error (it is taken as known).
+        scale: calibration factor on the Laplace standard deviation (1.135), fitted on
+            simulated recordings so that every scenario's 90 % coverage stays inside
+            [0.85, 0.95]. It covers what the Laplace spread does not see: the regularisation
+            bias on fast set-point changes and the prior mean's own error.
         tv_smoothing: eps of the locally quadratic TV / TV2 prior, as a multiple of the RMS
             slope change of the solution.
     """

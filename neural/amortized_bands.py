@@ -1,7 +1,7 @@
 """Credible bands of the amortized PIISNE: split-conformal with a locally adaptive scale
-(:mod:`baroinv.baroreflex.estimators.conformal`: scores |error| / u, u from the recording's noise
-level, the
-local slope of the estimate and the noise's colour from the network's context).
+(:mod:`baroinv.baroreflex.estimators.conformal`: scores |error| / u, u from the recording's
+noise level, the local slope of the estimate and the noise's colour from the network's
+context).
 
 Calibration (``python -m baroinv.comparisons.bench.conformal_bands --method piisne_amortized
 --calibrate``): 6 recordings of 600 s per scenario (slow, fast, beats, noisy, mismatch with

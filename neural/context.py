@@ -4,12 +4,11 @@ cannot tell by itself.
 Inside a +-13 s window, 1 bpm of white noise that the 2 s input smoothing lets through looks
 like respiratory sinus arrhythmia, and a slow recording's residual wiggle like a fast one's
 Mayer wave. Without knowing which kind of recording it is looking at, the network has to
-pass some of the noise on every recording (on slow ones its error was mostly above 0.02 Hz,
-twice the OCP's there). So, beside the parameters, the network is conditioned (FiLM) on
-four numbers computed once from the whole recording:
+pass some of the noise on every recording. So, beside the parameters, the network is
+conditioned (FiLM) on four numbers computed once from the whole recording:
 
-    c_noise = log(sigma_hat / 1 bpm) / 2     sigma_hat: ``baroinv.baroreflex.estimators.noise`` of
-    the
+    c_noise = log(sigma_hat / 1 bpm) / 2     sigma_hat: the noise level
+                                             (``baroinv.baroreflex.estimators.noise``) of the
                                              resampled, unsmoothed heart rate
     c_mayer = log(rms_0.04-0.15 Hz / 1 bpm) / 2    band RMS of the network's smoothed
     c_resp  = log(rms_0.15-0.50 Hz / 1 bpm) / 2    input H_in (linear trend removed)
@@ -18,8 +17,8 @@ four numbers computed once from the whole recording:
 each clipped to [-3, 3]. c_color tells what kind of noise sigma_hat is: white noise leaves a
 residual with a negative lag-1 correlation (about -0.27 at 5 Hz: the local cubic's
 projection), heart rate held over each beat a positive one (about +0.2). The two call for
-different smoothing at the same sigma_hat; without c_color the network confused 1 bpm white
-noise with beat quantisation and over-smoothed fast recordings at 1 bpm.
+different smoothing at the same sigma_hat. What each number bought is measured in
+docs/measurements.md ("Amortized PIISNE").
 
 The band RMS is by Parseval from the FFT of the whole series. The
 ratio of band power to noise power is the signal-to-noise ratio that decides how much a

@@ -10,17 +10,15 @@ is evaluated for every window w [s] on a log-spaced grid; the window with the sm
 taken. GCV estimates the prediction error of H at a left-out sample; on the full 5 Hz series
 it chooses the smallest window on heart rate formed from beat times, whose sample-and-hold
 noise is correlated over about one beat, so neighbours predict the noise. On sub-series
-0.4 s apart that correlation is mostly gone (measured on the scenario suite: GCV on the
-full series, Mallows' C_p, C_p with an estimated noise autocovariance and h-block CV were each
-worse; ``comparisons/bench/scenarios.py --sections choice``). The samples are despiked first
-(Hampel, as in the preprocessing). Cost: a few ms for 7500 samples.
+0.4 s apart that correlation is mostly gone (GCV on the full series, Mallows' C_p and
+h-block CV were each worse: docs/measurements.md). The samples are despiked first (Hampel,
+as in the preprocessing). Cost: a few ms for 7500 samples.
 
 **OCP regularisation weight.** lambda follows from the same window, lambda = lam_ref
 (w / w_ref)^lam_exponent: the window measures how fast this recording's heart rate moves
 against its noise, which is what the total variation of the P_sp slope must let through.
-The constants were fitted across scenario classes (``comparisons/bench/scenarios.py``, seeds
-other than those it reports). No extra NLP solve is needed, so the choice costs the same
-few milliseconds on 3k or 30k samples.
+The constants were fitted across scenario classes (seeds 100 and 200). No extra NLP solve
+is needed, so the choice costs the same few milliseconds on 3k or 30k samples.
 
 Both choices are deterministic functions of the data.
 """
@@ -48,9 +46,9 @@ class WindowChoice:
         step_s: spacing [s] of the interleaved sub-series GCV is evaluated on.
         factor: the chosen window is the GCV window times this (clipped to the grid).
         beat_held_min_s: when set [s], and the noise's colour says the heart rate's error is
-            held over beats (:func:`baroinv.baroreflex.estimators.noise.residual_lag1` of the heart
-            rate before
-            despiking, positive), candidates shorter than this are dropped (if any remain):
+            held over beats (:func:`baroinv.baroreflex.estimators.noise.residual_lag1` of
+            the heart rate before despiking, positive), candidates shorter than this are
+            dropped (if any remain):
             the held error is correlated over a beat and passes the sub-series as signal.
     """
 

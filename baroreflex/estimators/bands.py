@@ -1,10 +1,11 @@
 """Credible bands of an estimate: the summary written to ``<name>.json`` under ``band``.
 
 Every method that computes a band puts the arrays P_lo, P_hi, Psp_lo, Psp_hi [mmHg] in
-``Estimate.bands`` (:data:`baroinv.baroreflex.estimators.result.BAND_COLUMNS`) and the summary of
-:func:`band_summary` in ``Estimate.extra["band"]``: level, method, mean and median width of
-each band [mmHg] over the scored samples and, when the recording carries the truth, the
-empirical coverage (fraction of scored samples whose true value lies inside the band).
+``Estimate.bands`` (:data:`baroinv.baroreflex.estimators.result.BAND_COLUMNS`) and the
+summary of :func:`band_summary` in ``Estimate.extra["band"]``: level, method, mean and
+median width of each band [mmHg] over the scored samples and, when the recording carries
+the truth, the empirical coverage (fraction of scored samples whose true value lies inside
+the band).
 """
 
 from __future__ import annotations

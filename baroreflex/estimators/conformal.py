@@ -7,9 +7,9 @@ calibrated on simulated recordings whose truth is known. The score of a sample i
     u = exp(b0) * sigma_hat^b1 * (g + G0)^b2  [* w^b3],
 
 sigma_hat [bpm] the recording's noise level
-(:func:`baroinv.baroreflex.estimators.noise.estimate_noise_bpm`) and
-g [mmHg/s] the local RMS, over ``SLOPE_WINDOW_S``, of the slope of the estimate itself (P_sp
-for the P_sp band, P for the P band). Errors grow with the noise and with how fast the
+(:func:`baroinv.baroreflex.estimators.noise.estimate_noise_bpm`) and g [mmHg/s] the local
+RMS, over ``SLOPE_WINDOW_S``, of the slope of the estimate itself (P_sp for the P_sp band,
+P for the P band). Errors grow with the noise and with how fast the
 estimate moves; a scale by sigma_hat alone over-covers where beat quantisation inflates
 sigma_hat and under-covers where the set-point moves fast. For an estimator that smooths the
 heart rate over a window chosen per recording (the algebraic inverse), a fourth coefficient

@@ -9,7 +9,8 @@
     3. smooth and differentiate with a Savitzky-Golay filter (local polynomial of order
        ``savgol_order`` over ``savgol_window_s``), giving H, dH/dt and d2H/dt2.
 
-Defaults were chosen by the sweep in ``comparisons/bench/preprocess.py`` (see README).
+Defaults were chosen by the sweep in ``comparisons/bench/preprocess.py`` (the measurements:
+docs/measurements.md, "Algebraic inverse and preprocessing").
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ UNIFORM_RTOL = 1e-3
 
 @dataclass(frozen=True)
 class PreprocessConfig:
-    """Preprocessing settings; windows in seconds, converted to odd sample counts."""
+    """Preprocessing settings; windows in seconds, converted to odd sample counts.
+
+    The fixed Savitzky-Golay window (12 s, order 3) is within 3 % of the best P_sp NRMSE on
+    white noise and on beat-quantised data; the estimators choose it per recording instead
+    (:mod:`baroinv.baroreflex.estimators.adaptive`) unless told not to. The despike (4 s,
+    3 robust sigmas, at least 5 bpm) removes ectopic spikes without touching clean data.
+    """
 
     fs_hz: float | None = None  # resample to this rate; None keeps the median native rate
     despike: bool = True

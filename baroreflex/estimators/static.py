@@ -10,21 +10,14 @@ Setting dH/dt = 0 and dP/dt = 0 in the model, sample by sample:
 On an equilibrium of a constant set-point this is exact; on moving data it ignores every
 dynamic term, so its error grows with how fast H moves. H is the shared preprocessing's
 smoothed heart rate, its window chosen from the data as for the algebraic inverse (GCV,
-:mod:`baroinv.baroreflex.estimators.adaptive`) but from candidates of at least ``MIN_WINDOW_S``:
-heart-rate
-changes faster than the reflex's own dynamics are not set-point changes to a formula that
-ignores those dynamics, and GCV (which predicts H, not P_sp) keeps them. The floor was chosen
-on scenario seeds 700, 701 (5 s: default / oracle P_sp SMAPE 1.09 on fast, 1.05 on mixed, was
-1.26 and 1.13) and checked on seeds 520, 521 (1.08 and 1.12; slow, beats, noisy unchanged).
-Where the error is mostly held over beats (noise colour,
-:func:`baroinv.baroreflex.estimators.noise.residual_lag1`,
-positive: beat quantisation, ectopic beats held for an RR interval; white noise on top pulls
-it negative) the floor is ``BEAT_HELD_MIN_WINDOW_S`` (8 s): the held error is correlated over
-a beat and passes GCV's 0.4 s sub-series as signal, and on fast beat-held recordings of the
-``mixed`` class the 5 s floor cost 1.26-1.27 x the oracle. Measured per scenario class over
-seeds 500, 530, 560, 580, 590-640 and 700, 701 (4 recordings each, default / oracle): mixed
-at most 1.08 (was 1.21); slow, fast, beats and noisy unchanged (their beat-held recordings
-choose longer windows anyway).
+:mod:`baroinv.baroreflex.estimators.adaptive`) but from candidates of at least
+``MIN_WINDOW_S`` (5 s): heart-rate changes faster than the reflex's own dynamics are not
+set-point changes to a formula that ignores those dynamics, and GCV (which predicts H, not
+P_sp) keeps them. Where the error is mostly held over beats (noise colour,
+:func:`baroinv.baroreflex.estimators.noise.residual_lag1`, positive) the floor is
+``BEAT_HELD_MIN_WINDOW_S`` (8 s): the held error is correlated over a beat and passes GCV's
+0.4 s sub-series as signal. Both floors keep the formula close to its oracle window on every
+scenario class (docs/measurements.md, "baroreflex/estimators/static.py").
 """
 
 from __future__ import annotations

@@ -7,9 +7,8 @@ Around the equilibrium of a set-point P_sp0 the model is linear, x = (H, P) and
                                       G_P(f) =    e_2' (2 pi i f I - A)^-1 B   [mmHg / mmHg]
 
 P_sp0 is the set-point whose equilibrium heart rate is the recording's mean. With white
-noise of level sigma [bpm] (per sample, :mod:`baroinv.baroreflex.estimators.noise`) the linear
-estimator of
-least mean-square error is the Wiener deconvolution
+noise of level sigma [bpm] (per sample, :mod:`baroinv.baroreflex.estimators.noise`) the
+linear estimator of least mean-square error is the Wiener deconvolution
 
     X_hat(f) = conj(G_H) S_x / (|G_H|^2 S_x + S_n) Y(f),     S_n = sigma^2 (per FFT bin),
 
@@ -23,15 +22,12 @@ G_P X_hat about the equilibrium's P0; H is the filter's fit G_H X_hat. The heart
 despiked and resampled by the shared preprocessing, not smoothed, and extended evenly before
 the FFT (no jump at the wrap).
 
-Where it is good and where not (``python -m baroinv.comparisons.studies.wiener_reference``): on
-recordings
-whose set-point moves a few mmHg around its mean under white noise (the ``fast`` class:
-Mayer and respiratory oscillations) it is the most accurate method measured, because its
-spectrum lets the respiratory band through that the OCP's prior and the algebraic inverse's
-window damp. It is linear and assumes white noise, so it loses far from one operating point
-(``slow`` bumps of tens of mmHg) and on beat-held heart rate, whose noise is not white
-(``beats``, seed 580: P_sp SMAPE 0.0071 against the OCP's 0.0015, in one
-``bench_scenarios`` table). A peer, not a default.
+Where it is good and where not: on recordings whose set-point moves a few mmHg around its
+mean under white noise (Mayer and respiratory oscillations) its spectrum lets through the
+respiratory band that the OCP's prior and the algebraic inverse's window damp. It is linear
+and assumes white noise, so it loses far from one operating point (slow bumps of tens of
+mmHg) and on beat-held heart rate, whose noise is not white. A peer, not a default
+(measurements: docs/measurements.md, "What the heart rate can give back").
 """
 
 from __future__ import annotations
