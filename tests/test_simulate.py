@@ -1,5 +1,13 @@
+import math
+
 import numpy as np
-from baroinv.baroreflex.data.synthetic import SyntheticConfig, draw_envelope, envelope
+import pytest
+from baroinv.baroreflex.data.synthetic import (
+    StackedParameters,
+    SyntheticConfig,
+    draw_envelope,
+    envelope,
+)
 from baroinv.baroreflex.model.equations import equilibrium, rates
 from baroinv.baroreflex.model.simulate import simulate
 from scipy.integrate import solve_ivp
@@ -8,8 +16,9 @@ from scipy.integrate import solve_ivp
 def _reference(t, u, params, t_eval):
     x0 = equilibrium(u[0], params)
 
-    def f(tt, x):
-        return rates(x[0], x[1], np.interp(tt, t, u), params)
+    def f(tt, x):  # python floats and math.exp: the reference's 20 000 steps stay cheap
+        dH, dP = rates(float(x[0]), float(x[1]), float(np.interp(tt, t, u)), params, xp=math)
+        return [dH, dP]
 
     return solve_ivp(f, (t[0], t[-1]), x0, method="DOP853", rtol=1e-12, atol=1e-12,
                      t_eval=t_eval, max_step=t[1] - t[0])
@@ -60,3 +69,28 @@ def test_constant_input_stays_at_equilibrium(params):
     traj = simulate(t, np.full(t.size, 110.0), params)
     H, P = equilibrium(110.0, params)
     assert np.max(np.abs(traj.H - H)) < 1e-10 and np.max(np.abs(traj.P - P)) < 1e-8
+
+
+def test_casadi_and_numpy_engines_agree_to_rounding(params):
+    """The two engines run the same RK4 step; per-recording parameters and a grid that is no
+    whole number of CasADi chunks (1001 steps) included."""
+    t = np.arange(0.0, 10.01 + 1e-9, 0.01)
+    U = np.stack([90 + 10 * np.sin(t / 3), 100 + 5 * np.cos(t / 2), 120 - 0.5 * t])
+    stacked = StackedParameters([params, params.with_(alpha_sp=0.09), params.with_(C_a=1.2)])
+    x0 = (np.full(3, 1.6), np.array([90.0, 100.0, 110.0]))
+    fractions = []
+    fast = simulate(t, U, stacked, x0, keep_every=7, engine="casadi", progress=fractions.append)
+    slow = simulate(t, U, stacked, x0, keep_every=7, engine="numpy")
+    assert fast.H.shape == slow.H.shape == (3, t[::7].size)
+    np.testing.assert_allclose(fast.H, slow.H, rtol=1e-13, atol=0)
+    np.testing.assert_allclose(fast.P, slow.P, rtol=1e-13, atol=0)
+    assert len(fractions) > 3 and abs(sum(fractions) - 1.0) < 1e-12
+    assert np.ptp(fast.P[:, -1]) > 1.0  # the recordings differ: each got its own parameters
+
+
+def test_simulate_rejects_an_unknown_engine_and_a_bad_keep_every(params):
+    t = np.arange(0.0, 1.0, 0.01)
+    with pytest.raises(ValueError, match="engine"):
+        simulate(t, np.full(t.size, 100.0), params, engine="fortran")
+    with pytest.raises(ValueError, match="keep_every"):
+        simulate(t, np.full(t.size, 100.0), params, keep_every=0)

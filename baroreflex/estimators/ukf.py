@@ -46,9 +46,10 @@ from baroinv.baroreflex.estimators.metrics import MetricsConfig
 from baroinv.baroreflex.estimators.preprocess import PreprocessConfig, filter_heart_rate
 from baroinv.baroreflex.estimators.result import FLAG_DESPIKED, Estimate
 from baroinv.baroreflex.estimators.static import static_invert
-from baroinv.baroreflex.model.equations import baroreflex_activation, rates
+from baroinv.baroreflex.model.equations import baroreflex_activation
 from baroinv.baroreflex.model.left_inverse import Margins, Y_of
 from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.model.simulate import rk4_step
 from baroinv.baroreflex.model.units import bpm_to_hz
 
 METHOD = "ukf"
@@ -119,18 +120,10 @@ class UKFConfig:
 
 def _step(x: np.ndarray, dt: float, p: Parameters) -> np.ndarray:
     """One RK4 step of the model for rows x = [H bpm, P mmHg, P_sp mmHg] (any leading shape)."""
-    H, P, U = x[..., 0] / 60.0, x[..., 1], x[..., 2]
-
-    def f(h, q):
-        return rates(h, q, U, p)
-
-    k1 = f(H, P)
-    k2 = f(H + 0.5 * dt * k1[0], P + 0.5 * dt * k1[1])
-    k3 = f(H + 0.5 * dt * k2[0], P + 0.5 * dt * k2[1])
-    k4 = f(H + dt * k3[0], P + dt * k3[1])
+    U = x[..., 2]
+    H, P = rk4_step(x[..., 0] / 60.0, x[..., 1], U, U, dt, p)
     out = np.array(x, dtype=float, copy=True)
-    out[..., 0] = 60.0 * (H + dt / 6.0 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]))
-    out[..., 1] = P + dt / 6.0 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    out[..., 0], out[..., 1] = 60.0 * H, P
     return out
 
 
