@@ -41,7 +41,7 @@ LABELS = {"t": "t [s]", "H": "H [bpm]", "P": "P [mmHg]", "Psp": "P_sp [mmHg]",
           "D": "D = dQ/ds (dimensionless)"}
 #: What each panel of :func:`plot_estimates` shows, in words (its title).
 PANEL_TITLES = {"H": "heart rate: measured and as each estimate explains it",
-                "P": "arterial pressure", "Psp": "baroreflex set-point",
+                "P": "mean arterial pressure", "Psp": "baroreflex set-point",
                 "s": "parasympathetic activity s = T_p, the baroreflex output (0 to 1)"}
 _GREYS = {"#7f7f7f", "#c7c7c7"}
 
@@ -155,7 +155,7 @@ def _finite(x) -> np.ndarray:
     return x[np.isfinite(x)]
 
 
-def robust_limits(curves, bands=(), *, q: float = 0.005, reach: float = 0.75,
+def robust_limits(curves, bands=(), *, q: float = 0.01, reach: float = 0.75,
                   min_span: float = 2.0):
     """y-limits (lo, hi) for a panel of ``curves`` (estimates, truth) and ``bands`` ((lo, hi)
     pairs), or None when nothing is finite.
@@ -248,8 +248,11 @@ def plot_estimates(estimates, recording=None, *, axes=None, title: str | None = 
         for name, ax in (("P", ax_p), ("Psp", ax_u)):
             truth = getattr(recording, name)
             if truth is not None:
+                # only simulated recordings carry P_sp (Recording), and their P is the truth
+                simulated = recording.Psp is not None
                 ax.plot(recording.t, truth, color=TRUTH_COLOR, lw=1.4, zorder=3,
-                        label="measured P (reference)" if name == "P" else "true P_sp")
+                        label="true P_sp" if name == "Psp" else
+                        "true P" if simulated else "measured P (reference)")
                 curves[name].append(truth)
                 parts[name].append(("truth", recording.t, truth, truth))
     noisy = noisy_methods(estimates) if len(estimates) > 1 else set()
