@@ -2,12 +2,14 @@
 
 Generic: it knows nothing of estimators. A task is a picklable callable plus arguments
 returning a :class:`TaskResult`. Tasks run in local processes (``jobs``) or, when a Dask
-scheduler address is given, on a ``dask.distributed`` cluster. A task that raises is
-recorded as a failure with a one-line message; the batch always finishes the others.
+scheduler address is given, on a ``dask.distributed`` cluster, or with ``jobs=0`` one after
+the other in the calling process (the Python API's default: a plain script without an
+``if __name__ == "__main__"`` guard starts no worker that would re-run it). A task that raises
+is recorded as a failure with a one-line message; the batch always finishes the others.
 
-Signals. Local tasks always run in worker processes, even a single one: the main process
-only waits, so it owns Ctrl-C (a solver in the main process would swallow it and report
-a failure). Workers ignore SIGINT, die with their parent (Linux ``PR_SET_PDEATHSIG`` plus a
+Signals. Local tasks run in worker processes, even a single one (``jobs=0`` aside): the main
+process only waits, so it owns Ctrl-C (a solver in the main process would swallow it and
+report a failure). Workers ignore SIGINT, die with their parent (Linux ``PR_SET_PDEATHSIG`` plus a
 watchdog thread on the parent's pid, so SIGTERM or SIGKILL of the main process leaves no
 orphan writing results), and are killed at once when the batch is interrupted, so Ctrl-C
 stops within a second and is reported as an interruption (``KeyboardInterrupt`` reaches the
@@ -18,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import operator
 import os
 import signal
 import sys
@@ -154,7 +157,20 @@ def run_batch(
     progress: bool = True,
     desc: str = "recordings",
 ) -> BatchSummary:
-    """Run ``fn(*args)`` for every ``(name, args)`` in ``tasks``; results in task order."""
+    """Run ``fn(*args)`` for every ``(name, args)`` in ``tasks``; results in task order.
+
+    ``jobs``: worker processes (None: one per core); 0 runs the tasks in this process, in
+    order, with no worker at all: a task that raises is still a failed :class:`TaskResult`,
+    while ``KeyboardInterrupt`` (and any other non-``Exception``) reaches the caller at once.
+    A ``scheduler`` address takes precedence over ``jobs``.
+    """
+    if jobs is not None:
+        try:
+            if isinstance(jobs, bool) or operator.index(jobs) < 0:
+                raise TypeError
+        except TypeError:
+            raise BatchError(f"jobs must be a whole number >= 0 (0: in this process), not "
+                             f"{jobs!r}") from None
     from tqdm import tqdm
 
     results: dict[int, TaskResult] = {}
@@ -170,6 +186,7 @@ def run_batch(
             bar.set_postfix(failed=n_failed[0], refresh=False)
         bar.update(1)
 
+    in_process = jobs == 0
     jobs = jobs or default_jobs()
     if scheduler:
         try:
@@ -186,6 +203,12 @@ def run_batch(
             }
             for fut in dask_completed(futures):
                 record(futures[fut], fut.result())
+    elif in_process:
+        try:
+            for i, (name, args) in enumerate(tasks):
+                record(i, _guarded(fn, name, args))
+        finally:
+            bar.close()
     elif tasks:
         workers = max(1, min(jobs, len(tasks)))
         pool = ProcessPoolExecutor(max_workers=workers, initializer=_worker_init,
