@@ -13,6 +13,7 @@ import io
 import math
 import os
 import stat
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +35,27 @@ MAX_MEDIAN_STEP_S = 10.0
 MAX_ABS_T_S = 1e11
 #: Heart rates outside this range cannot be bpm of a living human.
 OPTIONAL_COLUMNS = ("P", "Psp")
+
+# What the estimators assume of a recording (checked by Recording.assumption_problems; the
+# estimators' own constants are named, and tests/test_api_rough_edges.py holds these to them).
+#: The noise level of H is the residual to a local cubic over 2 s (estimators.noise.WINDOW_S),
+#: which needs 7 samples (ORDER + 4); the amortized network's input is smoothed over the same
+#: 2 s. Below 7 / 2 s = 3.5 Hz those windows stretch and take slow changes of H for noise.
+NOISE_WINDOW_S = 2.0
+NOISE_WINDOW_MIN_SAMPLES = 7
+MIN_RATE_HZ = NOISE_WINDOW_MIN_SAMPLES / NOISE_WINDOW_S
+#: The default Savitzky-Golay window of H, dH/dt, d2H/dt2 (PreprocessConfig.savgol_window_s);
+#: the GCV window choice (estimators.adaptive.gcv_curve) considers a window only where three
+#: of it fit the recording, so below 3 x 12 s the smoothing is chosen from short windows only
+#: and the polynomial fits at the two ends cover most of the recording.
+SMOOTHING_WINDOW_S = 12.0
+SMOOTHING_WINDOWS_NEEDED = 3
+MIN_DURATION_S = SMOOTHING_WINDOWS_NEEDED * SMOOTHING_WINDOW_S
+
+
+class RecordingWarning(UserWarning):
+    """A recording the estimators accept but whose rate or duration breaks what they
+    assume (:meth:`Recording.assumption_problems`)."""
 
 
 class RecordingError(ValueError):
@@ -76,6 +98,56 @@ class Recording:
 
     def __len__(self) -> int:
         return self.t.size
+
+    def __repr__(self) -> str:
+        truth = [c for c in OPTIONAL_COLUMNS if getattr(self, c) is not None]
+        has = f", with {', '.join(truth)}" if truth else ""
+        return (f"Recording(name={self.name!r}, {self.t.size} samples, {self.duration:.6g} s "
+                f"at {self.sampling_rate:.3g} Hz{has})")
+
+    def to_frame(self):
+        """The samples as a pandas DataFrame indexed by ``t`` [s], with columns ``H`` [bpm]
+        and, where the recording has them, ``P`` and ``Psp`` [mmHg]."""
+        import pandas as pd
+
+        data = {"H": self.H} | {c: getattr(self, c) for c in OPTIONAL_COLUMNS
+                                 if getattr(self, c) is not None}
+        return pd.DataFrame(data, index=pd.Index(self.t, name="t"))
+
+    def assumption_problems(self, *, calibration_window_s: float | None = None) -> list[str]:
+        """One-line reasons why the estimators' assumptions fail on this recording (empty
+        when none do): a median rate below :data:`MIN_RATE_HZ`, a duration below
+        :data:`MIN_DURATION_S` or below ``calibration_window_s`` [s] (the window a calibration
+        reads, when one is asked for). Such a recording is still estimated; the results rest
+        on windows stretched or cut short."""
+        out = []
+        fs, T = self.sampling_rate, self.duration
+        if fs < MIN_RATE_HZ:
+            out.append(f"{self.name}: sampled at {fs:.3g} Hz, below {MIN_RATE_HZ:g} Hz: the "
+                       f"{NOISE_WINDOW_S:g} s windows of the noise estimate and of the amortized "
+                       f"network's input smoothing need {NOISE_WINDOW_MIN_SAMPLES} samples, so "
+                       f"they stretch to {NOISE_WINDOW_MIN_SAMPLES / fs:.3g} s and count slow "
+                       "heart-rate changes as noise (resample or record at 5 Hz or more)")
+        if T < MIN_DURATION_S:
+            out.append(f"{self.name}: {T:.3g} s long, below {MIN_DURATION_S:g} s "
+                       f"({SMOOTHING_WINDOWS_NEEDED} x the {SMOOTHING_WINDOW_S:g} s smoothing "
+                       f"window): the smoothing window is chosen among windows up to "
+                       f"{T / SMOOTHING_WINDOWS_NEEDED:.3g} s only, and the fits at the two "
+                       "ends cover most of the recording")
+        if calibration_window_s is not None and T < calibration_window_s:
+            out.append(f"{self.name}: {T:.3g} s long, shorter than the "
+                       f"{calibration_window_s:g} s calibration window: H0 and DeltaV are "
+                       "calibrated on less data than that window assumes")
+        return out
+
+    def warn_assumptions(self, *, calibration_window_s: float | None = None,
+                         stacklevel: int = 2) -> list[str]:
+        """Warn (:class:`RecordingWarning`, one line each) for every
+        :meth:`assumption_problems` reason, and return the reasons."""
+        problems = self.assumption_problems(calibration_window_s=calibration_window_s)
+        for problem in problems:
+            warnings.warn(problem, RecordingWarning, stacklevel=stacklevel + 1)
+        return problems
 
     @property
     def duration(self) -> float:

@@ -52,6 +52,41 @@ STATUS_SUCCESS = Status.SUCCESS
 STATUS_FLAGGED = Status.FLAGGED
 STATUS_FAILED = Status.FAILED
 
+#: The variables an estimate is scored on, each where the recording has its truth.
+SCORED_VARIABLES = ("H", "P", "Psp")
+
+
+class MetricsKeyError(KeyError):
+    """A variable that ``Estimate.metrics`` holds no scores for; ``str()`` says why."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
+class Metrics(dict):
+    """``Estimate.metrics``: variable ("H", "P", "Psp") -> its scores (dict).
+
+    A dict like any other (``in``, ``get``, JSON), except that indexing a variable that was not
+    scored raises :class:`MetricsKeyError` (a ``KeyError``) saying why, rather than a bare
+    ``KeyError: 'Psp'``: a real recording has no set-point truth, and P only with a measured
+    pressure. (A None for such a variable would fail one step later, at
+    ``metrics["Psp"]["smape"]``, with a TypeError that hides the reason, and would change what
+    the JSON holds.)
+    """
+
+    def __missing__(self, key):
+        scored = ", ".join(map(str, self)) or "nothing"
+        if not self:
+            why = ("nothing was scored (the estimate failed, or was made without its "
+                   "recording)")
+        elif key in SCORED_VARIABLES:
+            why = (f"the recording has no {key} truth to score against (real recordings have "
+                   f"no set-point truth, and P only with a measured pressure); scored: {scored}")
+        else:
+            why = (f"not a scored variable (scored: {scored}; variables: "
+                   f"{', '.join(SCORED_VARIABLES)})")
+        raise MetricsKeyError(f"no metrics for {key!r}: {why}")
+
 
 @dataclass
 class Estimate:
@@ -81,6 +116,17 @@ class Estimate:
 
     def __post_init__(self):
         self.status = Status(self.status)
+
+    def __setattr__(self, name, value):
+        if name == "metrics" and isinstance(value, dict) and not isinstance(value, Metrics):
+            value = Metrics(value)
+        object.__setattr__(self, name, value)
+
+    def __repr__(self) -> str:
+        name = self.extra.get("recording") if isinstance(self.extra, dict) else None
+        head = f"name={name!r}, " if name is not None else ""
+        status = getattr(self.status, "name", self.status)
+        return f"Estimate({head}method={self.method!r}, status={status}, {_span(self.t)})"
 
     @property
     def ok(self) -> bool:
@@ -130,6 +176,17 @@ def fail_if_not_finite(est: Estimate) -> Estimate:
                        f"(first at t = {est.t[np.argmax(bad)]:g} s); nothing is scored")
         est.metrics = {}
     return est
+
+
+def _span(t) -> str:
+    """'<n> samples, <duration> s at <median rate> Hz' of sample times ``t`` [s]."""
+    t = np.asarray(t, float)
+    n = t.size
+    if n < 2:
+        return f"{n} sample{'s' if n != 1 else ''}"
+    step = float(np.median(np.diff(t)))
+    rate = f" at {1.0 / step:.3g} Hz" if step > 0 else ""
+    return f"{n} samples, {float(t[-1] - t[0]):.6g} s{rate}"
 
 
 COLUMNS = ("t", "H", "P", "Psp", "s", "Y", "D", "flags")
