@@ -5,7 +5,9 @@ applied to any recording with any parameters inside its training prior, without 
     estimate(recording, params) -> Estimate      (t on the network's 5 Hz grid)
 
 The parameters (nominal, ``[params]`` or calibrated) are the network's inputs; parameters
-outside the prior are refused (``ParameterPrior.check``), never extrapolated. Samples whose
+outside the prior are refused, never extrapolated: :meth:`AmortizedPIISNE.estimate` then
+returns a FAILED estimate naming the parameters (:meth:`~AmortizedPIISNE.predict_arrays`
+raises ``ValueError``, ``ParameterPrior.check``). Samples whose
 quasi-static s of the input heart rate falls outside the training band [0.05, 0.95] (the
 truth's band in every training draw) are counted in ``frac_input_outside_training_band``
 and make the status "success_with_flags"; so does a recording whose context (noise level,
@@ -21,7 +23,7 @@ import numpy as np
 import torch
 from baroinv.baroreflex.data.recording import Recording
 from baroinv.baroreflex.estimators.finish import finish_estimate
-from baroinv.baroreflex.estimators.result import Estimate, Status
+from baroinv.baroreflex.estimators.result import Estimate, Status, failed_estimate
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.neural import losses as L
@@ -105,10 +107,19 @@ class AmortizedPIISNE:
 
     def estimate(self, recording: Recording, params: Parameters | None = None,
                  margins: Margins | None = None) -> Estimate:
-        """P and P_sp of ``recording`` with model parameters ``params`` (inside the training
-        prior); flags against ``margins`` (default: the training margins)."""
+        """P and P_sp of ``recording`` with model parameters ``params``; flags against
+        ``margins`` (default: the training margins). Parameters outside the training prior
+        give a FAILED estimate (on the recording's t [s]) whose message names them."""
         p = params or Parameters()
         start = time.perf_counter()
+        outside_prior = self.prior.violations(p)
+        if outside_prior:
+            return failed_estimate(
+                recording.t, method=METHOD, params=p, config={"kind": KIND, **self.config},
+                seconds=time.perf_counter() - start, extra={"kind": KIND},
+                message=f"parameters outside the amortized network's training prior: "
+                f"{'; '.join(outside_prior)} (use faithful PIISNE, trained on the recording, "
+                "or another method)")
         a = self.predict_arrays(recording, p)
         seconds = time.perf_counter() - start
         lo, hi = TRAINING_S_BAND

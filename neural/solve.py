@@ -4,7 +4,8 @@ Without ``weights`` the amortized checkpoint shipped in the package is used
 (``baroinv.neural.amortized_checkpoint.shipped_weights``). A given checkpoint says its kind:
 
     amortized   the model parameters ([params], or calibrated per recording) are the
-                network's inputs; outside its training prior they are an error
+                network's inputs; outside its training prior the estimate is FAILED, its
+                message naming them (the command line refuses such a [params] up front)
     faithful    trained on recordings with fixed parameters, which are used as they are;
                 a different [params] table is an error rather than silently ignored
 """
