@@ -27,29 +27,26 @@ _CHECKOUT = _Path(__file__).resolve().parent.parent
 if (_CHECKOUT / "pyproject.toml").is_file() and (_CHECKOUT / "baroreflex").is_dir():
     __path__.append(str(_CHECKOUT))
 
-from baroinv.baroreflex.data.recording import Recording, RecordingError
+from baroinv.baroreflex.data.recording import Recording, RecordingError, RecordingWarning
 from baroinv.baroreflex.estimators.registry import Method
-from baroinv.baroreflex.estimators.registry import register as register_method
-from baroinv.baroreflex.estimators.registry import unregister as unregister_method
 from baroinv.baroreflex.estimators.result import Estimate, Flag, Status
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.run.calibration import Calibration
-from baroinv.baroreflex.run.estimate_files import read_estimate as load_estimate
 
 __version__ = "0.2.0"
 
 __all__ = [
     "Calibration", "Estimate", "Flag", "Margins", "Method", "Parameters", "Recording",
-    "RecordingError", "Status", "PIISNE", "__version__", "calibrate", "check", "compare",
-    "estimate", "ingest", "load_estimate", "methods", "plot", "read_recording", "register_method",
-    "save",
-    "simulate", "stability", "train", "unregister_method", "validate_bp",
+    "RecordingError", "RecordingWarning", "Status", "PIISNE", "__version__", "calibrate",
+    "check", "cite", "compare", "estimate", "ingest", "load_estimate", "methods", "plot",
+    "read_recording", "register_method", "save", "simulate", "stability", "train",
+    "unregister_method", "validate_bp",
 ]
 
 
 def methods() -> list[str]:
-    """Names of the registered estimators (``method=`` of :func:`estimate`)."""
+    """Returns the names of the registered estimators (``method=`` of :func:`estimate`)."""
     from baroinv.baroreflex.estimators import registry
 
     return registry.names()
@@ -63,6 +60,30 @@ def save(est: Estimate, outdir, name: str | None = None):
     return save_estimate(est, outdir, name)
 
 
+def load_estimate(outdir, name: str) -> Estimate:
+    """Returns the :class:`Estimate` that :func:`save` (or ``baroinv solve``) wrote as
+    ``<outdir>/<name>.csv`` + ``<name>.json``."""
+    from baroinv.baroreflex.run.estimate_files import read_estimate
+
+    return read_estimate(outdir, name)
+
+
+def register_method(method: Method, *, replace: bool = False) -> Method:
+    """Add ``method`` to the registry, so ``estimate(rec, method.name)`` and the commands find
+    it (``replace=True`` overwrites a name). Returns ``method``."""
+    from baroinv.baroreflex.estimators.registry import register
+
+    return register(method, replace=replace)
+
+
+def unregister_method(name: str) -> None:
+    """Remove a method added with :func:`register_method` (built-in methods stay: a
+    ``ValueError``). Returns None."""
+    from baroinv.baroreflex.estimators.registry import unregister
+
+    unregister(name)
+
+
 def plot(est, *, recording: Recording | None = None, ax=None, events=None):
     """Figure of H, P, P_sp and s for one estimate or a list of them (with ``recording``'s
     measured H and truth where it has them); ``ax``: four axes to draw into. Returns the
@@ -74,8 +95,9 @@ def plot(est, *, recording: Recording | None = None, ax=None, events=None):
 
 
 def read_recording(source, *, name: str | None = None) -> Recording:
-    """A validated :class:`Recording` from a recording CSV path, a pandas DataFrame (columns
-    or index ``t`` [s], ``H`` [bpm], optional ``P``, ``Psp`` [mmHg]) or a ``(t, H)`` pair.
+    """Returns a validated :class:`Recording` from a recording CSV path, a pandas DataFrame
+    (columns or index ``t`` [s], ``H`` [bpm], optional ``P``, ``Psp`` [mmHg]) or a ``(t, H)``
+    pair.
 
     Bad data raise :class:`RecordingError` naming the source, row and problem.
     """
@@ -101,7 +123,8 @@ def read_recording(source, *, name: str | None = None) -> Recording:
 
 def simulate(n: int = 1, *, seed: int = 0, params: Parameters | None = None,
              progress: bool = False, **options) -> list[Recording]:
-    """``n`` synthetic recordings with ground truth P and Psp (paper VIII.C generator).
+    """Returns a list of ``n`` synthetic :class:`Recording` s with ground truth P and Psp
+    (paper VIII.C generator).
 
     ``options`` are fields of :class:`baroinv.baroreflex.data.synthetic.SyntheticConfig`, e.g.
     ``duration_s=600, fs_hz=5, noise_bpm=1.0, beats=True``.
@@ -134,7 +157,7 @@ def calibrate(recording: Recording, mode: str = "rest", *, params: Parameters | 
 
 def estimate(recording, method="ocp", *, params: Parameters | None = None,
              calibrate: str | Calibration | None = None, reference=None, config=None,
-             **config_overrides) -> Estimate:
+             band: float | None = None, **config_overrides) -> Estimate:
     """Reconstruct P and P_sp of ``recording`` (a Recording, or anything
     :func:`read_recording` takes).
 
@@ -145,14 +168,26 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
         calibrate: "rest" or "bp" (see :func:`calibrate`), applied before estimating.
         config: the method's config object; ``config_overrides`` set its fields by name,
             e.g. ``estimate(rec, "ocp", lam=0.1, P_min=None)``.
+        band: the level of the central credible band of P and P_sp (e.g. 0.5, 0.9; 0 turns
+            it off; None keeps the method's default), as ``--band`` on the command line; a
+            ``ValueError`` for a method that computes no band.
     Returns an :class:`Estimate`; failure is data: ``est.status`` is ``Status.FAILED`` and
-    ``est.message`` says why.
+    ``est.message`` says why. A recording whose rate or duration breaks the estimators'
+    assumptions is still estimated, with a :class:`RecordingWarning` saying which
+    (:meth:`Recording.assumption_problems`).
     """
     from baroinv.baroreflex.config import override
     from baroinv.baroreflex.run.pipeline import build_config, estimate_recording
 
     if not isinstance(recording, Recording):
         recording = read_recording(recording)
+    if band is not None:
+        config_overrides = {**config_overrides, "level": _band_level(method, band,
+                                                                    config_overrides)}
+    cal = Calibration(calibrate) if isinstance(calibrate, str) else calibrate
+    recording.warn_assumptions(
+        calibration_window_s=cal.window_s if cal is not None and cal.mode != "none" else None,
+        stacklevel=2)
     if isinstance(method, str):
         cfg = override(config, **config_overrides) if config is not None else \
             build_config(method, **config_overrides)
@@ -165,8 +200,29 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
                               calibration=calibrate, reference=reference)
 
 
+def _band_level(method, band, overrides: dict) -> float:
+    """``band`` checked: a level in [0, 1) for a registered method that computes a band."""
+    from baroinv.baroreflex.config import has_setting
+    from baroinv.baroreflex.estimators import registry
+
+    if not isinstance(method, str):
+        raise ValueError("band= applies to a registered method with a credible band, not to a "
+                         f"fitted {type(method).__name__}")
+    with_band = [n for n in registry.names() if has_setting(registry.get(n).config_class,
+                                                            "level")]
+    if not has_setting(registry.get(method).config_class, "level"):
+        raise ValueError(f"band=: method {method!r} computes no credible band (these do: "
+                         f"{', '.join(with_band)})")
+    if "level" in overrides:
+        raise ValueError("give the band's level once: band= or level=, not both")
+    if isinstance(band, bool) or not isinstance(band, int | float) or not 0.0 <= band < 1.0:
+        raise ValueError(f"band= is the band's level, in [0, 1) (0 turns it off), not {band!r}")
+    return float(band)
+
+
 def check(recording, *, params: Parameters | None = None, margins: Margins | None = None):
-    """The left-invertibility report (C_LI, A_stab) of a recording's filtered heart rate."""
+    """Returns the left-invertibility report (an ``AdmissibilityReport``: C_LI, A_stab,
+    the longest violating runs) of a recording's filtered heart rate."""
     from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig
     from baroinv.baroreflex.estimators.preprocess import filter_heart_rate
     from baroinv.baroreflex.model.left_inverse import admissibility_report
@@ -179,8 +235,14 @@ def check(recording, *, params: Parameters | None = None, margins: Margins | Non
 
 
 def ingest(source, *, fs: float = 5.0) -> list[tuple[Recording, dict]]:
-    """Real recordings (LabChart, CRSIDLab, WFDB, Empatica, beat CSVs: a file or a folder) ->
-    (Recording on a uniform ``fs`` [Hz] grid, extraction report) pairs."""
+    """Read real recordings (LabChart, CRSIDLab, WFDB, Empatica, beat CSVs: a file or a
+    folder) and put each on a uniform ``fs`` [Hz] grid.
+
+    Returns a list of ``(Recording, report)`` pairs, one per recording found: the report is a
+    dict saying what was extracted and dropped (source, format, ``fs_hz``, beats found and
+    rejected as implausible, the longest gap, the protocol events). Nothing is written;
+    ``baroinv ingest`` writes the same as CSVs.
+    """
     from baroinv.baroreflex.data.readers import read_sources
     from baroinv.baroreflex.run.ingest import ingest as _ingest
 
@@ -189,8 +251,9 @@ def ingest(source, *, fs: float = 5.0) -> list[tuple[Recording, dict]]:
 
 def train(recordings, *, params: Parameters | None = None, progress: bool = True,
           **config_overrides):
-    """A PIISNE trained on ``recordings`` (``config_overrides``: fields of
-    ``baroinv.neural.train.PIISNEConfig``); pass it as ``method=`` to :func:`estimate`."""
+    """Returns a :class:`PIISNE` trained on ``recordings`` (``config_overrides``: fields of
+    ``baroinv.neural.train.PIISNEConfig``); pass it as ``method=`` to :func:`estimate`.
+    Training runs in this process (no worker processes)."""
     from baroinv.baroreflex.config import override
     from baroinv.neural.estimator import PIISNE
     from baroinv.neural.train import PIISNEConfig
@@ -199,27 +262,95 @@ def train(recordings, *, params: Parameters | None = None, progress: bool = True
     return PIISNE(cfg, params).fit(list(recordings), progress=progress)
 
 
-def compare(recordings, out, *, methods=None, params: Parameters | None = None, **options):
-    """Every method on the same recordings, with a report in ``out`` (``baroinv compare``).
-    Returns the aggregated result."""
+def compare(recordings, out, *, methods=None, params: Parameters | None = None, jobs: int = 0,
+            **options) -> dict:
+    """Every method on the same recordings, with a report in ``out`` (``baroinv compare``):
+    ``report.md``, ``metrics.csv``, ``metrics.json`` and the estimates under
+    ``out/estimates/<method>/``.
+
+    ``jobs``: 0 (the default) runs every task in this process, one after the other, so a
+    plain script needs no ``if __name__ == "__main__"`` guard; N > 0 uses N worker processes
+    (then the calling script must have that guard). ``options``: the other arguments of
+    ``baroinv.comparisons.studies.benchmark.compare`` (``band``, ``calibrate``, ``force``, ...).
+
+    Returns the dict written to ``metrics.json``: ``rows`` (one dict per method and recording:
+    its scores, e.g. ``Psp_smape``, or ``failed``), ``aggregate`` (per method), ``scenarios``
+    (the per-scenario study, empty without scenario recordings), ``failures`` (task and
+    one-line message), ``calibration``, ``scored_on``, ``smo_gains`` and ``weights``.
+    """
     from baroinv.comparisons.studies import benchmark
 
     kwargs = {"methods": methods} if methods is not None else {}
-    return benchmark.compare(list(recordings), out, params=params, **kwargs, **options)
+    return benchmark.compare(list(recordings), out, params=params, jobs=jobs, **kwargs,
+                             **options)
 
 
 def validate_bp(recordings, out, *, method: str = "ocp", **options):
-    """P against measured MAP after calibration (``baroinv validate-bp``)."""
+    """P against measured MAP after calibration (``baroinv validate-bp``), in this process:
+    ``validation.csv``, ``validation.md`` and figures in ``out``.
+
+    Returns the rows of ``validation.csv`` (dicts: recording, variant, method, status, the
+    agreement with the measured MAP, and a pooled row per variant); an empty list, with
+    nothing written, when no recording has a measured P.
+    """
     from baroinv.comparisons.studies.validate_bp import validate
 
     return validate(list(recordings), out, method=method, **options)
 
 
 def stability(out, *, params: Parameters | None = None, **options):
-    """The stability-constant study (``baroinv stability``): sweep, sensitivity, checks."""
+    """The stability-constant study (``baroinv stability``): sweep, sensitivity, checks,
+    written as CSVs and PNGs into ``out``.
+
+    Returns the summary dict: ``grid_min``, ``operating_point`` (the recommended eps_sat,
+    eps_deg and C_H), ``bounds``, ``sensitivity``, ``empirical`` (the bound against actual
+    trajectory pairs) and the grid's checks.
+    """
     from baroinv.comparisons.studies.stability_study import StudyConfig, run
 
     return run(out, StudyConfig(**options), params or Parameters())
+
+
+# The citation, kept in the package (the paper's source and CITATION.cff are not installed);
+# tests/test_api_rough_edges.py holds it to CITATION.cff.
+_PAPER_TITLE = ("From Well-Posed Inversion to Learning Design: Physics-Informed Neural "
+                "Estimation for Autonomic Regulation")
+_PAPER_AUTHORS = (("Sara Nour", "Sadoun"), ("Giuseppe Alessio", "D'Inverno"),
+                  ("François", "Cottin"), ("Arnaud", "Boutin"),
+                  ("Taous-Meriem", "Laleg-Kirati"))
+_SOFTWARE_TITLE = ("baroinv: reconstructing arterial pressure and the baroreflex set-point "
+                   "from heart rate")
+_SOFTWARE_AUTHORS = "The baroinv developers"
+_SOFTWARE_RELEASED = "2026-12-13"
+_SOFTWARE_LICENSE = "MIT"
+
+
+def cite(style: str = "text", *, print_it: bool = False) -> str:
+    """The citation of the paper whose model, left-inverse, stability analysis and neural
+    estimator baroinv implements, and of the software itself.
+
+    ``style``: "text" (two plain-text references) or "bibtex" (two entries). Returns the
+    citation as a string; ``print_it=True`` also prints it.
+    """
+    names = [f"{given} {family}" for given, family in _PAPER_AUTHORS]
+    if style == "text":
+        authors = ", ".join(names[:-1]) + " and " + names[-1]
+        text = (f"{authors}. {_PAPER_TITLE}.\n"
+                f"{_SOFTWARE_AUTHORS}. {_SOFTWARE_TITLE}. Software, version {__version__} "
+                f"(released {_SOFTWARE_RELEASED}), {_SOFTWARE_LICENSE} license.")
+    elif style == "bibtex":
+        bib_authors = " and ".join(f"{family}, {given}" for given, family in _PAPER_AUTHORS)
+        text = (f"@misc{{sadoun_piisne,\n  author = {{{bib_authors}}},\n"
+                f"  title = {{{_PAPER_TITLE}}}\n}}\n"
+                f"@misc{{baroinv,\n  author = {{{{{_SOFTWARE_AUTHORS}}}}},\n"
+                f"  title = {{{_SOFTWARE_TITLE}}},\n  version = {{{__version__}}},\n"
+                f"  year = {{{_SOFTWARE_RELEASED[:4]}}},\n  note = {{Software, "
+                f"{_SOFTWARE_LICENSE} license}}\n}}")
+    else:
+        raise ValueError(f"cite: style must be 'text' or 'bibtex', not {style!r}")
+    if print_it:
+        print(text)
+    return text
 
 
 def __getattr__(name):
