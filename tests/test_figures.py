@@ -263,3 +263,45 @@ def test_labels_carry_words_and_units():
     fig = error_figure(rows_for(METHODS[:2]), METHODS[:2], "nrmse")
     assert all(re.search(r"[a-z]{4,}", ax.get_title()) for ax in fig.axes)
     assert all("dimensionless" in ax.get_xlabel() for ax in fig.axes)
+
+
+# the studies' figures follow the same conventions ------------------------------------------
+
+def test_cross_eval_offdiag_draws_the_data_as_data_and_labels_in_words(tmp_path):
+    from baroinv.comparisons.studies.cross_eval import band_energies
+    from baroinv.comparisons.studies.cross_figures import offdiag
+
+    rng = np.random.default_rng(0)
+    t = np.arange(1200) * 0.2
+    H = 75 + 3 * np.sin(2 * np.pi * 0.1 * t) + rng.standard_normal(t.size)
+    target = Recording(name="b", t=t, H=H, P=90 + np.sin(t / 9), Psp=None)
+    est = Estimate(t=t, H=H + 0.1, P=90 + np.sin(t / 9), Psp=95 + np.cos(t / 9),
+                   s=np.full(t.size, 0.4), Y=np.zeros(t.size), D=np.full(t.size, 2.0),
+                   flags=np.zeros(t.size, int), method="piisne", status="success", message="")
+    fig = offdiag(tmp_path / "worst.png", target, est, ("a", "b"), "worst", band_energies)
+    assert (tmp_path / "worst.png").stat().st_size > 5000
+    ax_h, ax_p = fig.axes[:2]
+    lines = {ln.get_label(): ln for ln in ax_h.get_lines()}
+    assert lines["measured H"].get_linestyle() == "None"
+    assert to_rgb(lines["PIISNE H"].get_color()) == to_rgb(method_color("piisne"))
+    # a real recording: its P is measured, not the truth
+    assert "measured P" in [ln.get_label() for ln in ax_p.get_lines()]
+    assert "heart rate" in ax_h.get_ylabel() and "pressure" in ax_p.get_ylabel()
+
+
+def test_stability_figures_name_their_axes_in_words(tmp_path):
+    from baroinv.comparisons.studies.stability_figures import empirical, envelopes
+
+    x = np.logspace(-3, -1, 6)
+    curve = np.outer(np.ones(6), [1, 2, 3, 4, 5]) * 10.0
+    mc = {"percentiles": [5, 25, 50, 75, 95], "eps_sat": x, "eps_deg": x,
+          "along_eps_sat": curve, "along_eps_deg": curve, "eps_deg_fixed": 0.01,
+          "eps_sat_fixed": 0.01, "sampled": ["H0"]}
+    fig = envelopes(tmp_path / "env.png", mc)
+    assert [ax.get_xlabel().split(" eps")[0] for ax in fig.axes] == ["saturation margin",
+                                                                      "degeneracy margin"]
+    assert all("stability constant" in ax.get_ylabel() for ax in fig.axes)
+    rows = [{"bound": 10.0 * (i + 2), "actual": float(i + 1)} for i in range(20)]
+    fig = empirical(tmp_path / "emp.png", rows)
+    assert "amplification" in fig.axes[0].get_xlabel()
+    assert fig.axes[1].get_ylabel() == "number of pairs"

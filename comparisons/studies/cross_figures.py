@@ -1,9 +1,16 @@
-"""Figures of the cross-subject study (paper Fig. 5-6)."""
+"""Figures of the cross-subject study (paper Fig. 5-6); each writes its file, returns the figure."""
 
 from __future__ import annotations
 
 import numpy as np
-from baroinv.baroreflex.run.plotting import legend_outside, method_color, new_figure, save_figure
+from baroinv.baroreflex.run.plotting import (
+    MEASURED_STYLE,
+    TRUTH_COLOR,
+    legend_outside,
+    method_color,
+    new_figure,
+    save_figure,
+)
 from scipy.stats import gaussian_kde
 
 
@@ -19,6 +26,7 @@ def heatmap(path, M, rows, cols, title):
     fig.colorbar(im, ax=ax)
     ax.set_title(title, fontsize=9)
     save_figure(fig, path)
+    return fig
 
 
 def violins(path, M, rows, cols, var):
@@ -33,6 +41,7 @@ def violins(path, M, rows, cols, var):
     ax.set_ylabel(f"NRMSE of {var} on the other recordings")
     ax.set_title(f"Cross-subject NRMSE of {var} per source model")
     save_figure(fig, path)
+    return fig
 
 
 def offdiag(path, target, est, pair, label, band_energies):
@@ -42,28 +51,34 @@ def offdiag(path, target, est, pair, label, band_energies):
     ax_p = fig.add_subplot(gs[1, :2], sharex=ax_h)
     ax_lf = fig.add_subplot(gs[0, 2])
     ax_hf = fig.add_subplot(gs[1, 2])
-    ax_h.plot(target.t, target.H, color="0.6", lw=0.6, label="measured H")
-    ax_h.plot(est.t, est.H, color=method_color("piisne"), lw=1, label="PIISNE H")
-    ax_h.set_ylabel("H [bpm]")
+    c = method_color("piisne")
+    ax_h.plot(target.t, target.H, label="measured H", zorder=1.8, **MEASURED_STYLE)
+    ax_h.plot(est.t, est.H, color=c, lw=1.2, label="PIISNE H")
+    ax_h.set_ylabel("heart rate H [bpm]")
     legend_outside(ax_h)
-    ax_p.plot(est.t, est.P, color="tab:red", label="P_hat")
-    ax_p.plot(est.t, est.Psp, color="tab:purple", label="P_sp_hat")
-    for name, truth, c in (("P", target.P, "tab:red"), ("P_sp", target.Psp, "tab:purple")):
+    # P solid, P_sp dashed; the estimate in PIISNE's colour, the truth in black
+    ax_p.plot(est.t, est.P, color=c, lw=1.2, label="PIISNE P")
+    ax_p.plot(est.t, est.Psp, color=c, lw=1.2, ls="--", label="PIISNE P_sp")
+    # only simulated recordings carry P_sp, and there P is the truth; else P is measured
+    kind = "true" if target.Psp is not None else "measured"
+    for name, truth, ls in (("P", target.P, "-"), ("P_sp", target.Psp, "--")):
         if truth is not None:
-            ax_p.plot(target.t, truth, color=c, lw=0.8, ls=":", label=f"{name} truth")
-    ax_p.set_ylabel("mmHg")
+            ax_p.plot(target.t, truth, color=TRUTH_COLOR, lw=0.9, ls=ls, label=f"{kind} {name}")
+    ax_p.set_ylabel("pressure P, set-point P_sp [mmHg]")
     ax_p.set_xlabel("t [s]")
     legend_outside(ax_p)
     lf_m, hf_m = band_energies(target.t, target.H)
     lf_e, hf_e = band_energies(est.t, est.H)
     for ax, a, b, band in ((ax_lf, lf_m, lf_e, "LF 0.04-0.15 Hz"), (ax_hf, hf_m, hf_e,
                                                                     "HF 0.15-0.4 Hz")):
-        for x, lab, c in ((a, "measured", "0.4"), (b, "PIISNE", method_color("piisne"))):
+        for x, lab, colour in ((a, "measured", MEASURED_STYLE["color"]), (b, "PIISNE", c)):
             x = np.log10(x[x > 0])
             if x.size > 2 and np.ptp(x) > 0:
                 g = np.linspace(x.min() - 0.5, x.max() + 0.5, 200)
-                ax.plot(g, gaussian_kde(x)(g), color=c, label=lab)
+                ax.plot(g, gaussian_kde(x)(g), color=colour, label=lab)
         ax.set_xlabel(f"log10 band energy, {band} [bpm^2]")
+        ax.set_ylabel("density over 60-s windows")
         ax.legend(fontsize=7)
     fig.suptitle(f"{label} off-diagonal case: model {pair[0]} on recording {pair[1]}")
     save_figure(fig, path)
+    return fig
