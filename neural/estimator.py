@@ -85,9 +85,16 @@ class PIISNE:
         arr["H_filtered"] = inp.H_filtered
         return arr
 
-    def estimate(self, recording: Recording, margins: Margins | None = None) -> Estimate:
-        """P and P_sp of ``recording``; flags against ``margins`` (default: the training
-        config's)."""
+    def estimate(self, recording: Recording, params: Parameters | None = None, config=None,
+                 *, margins: Margins | None = None) -> Estimate:
+        """P and P_sp of ``recording``, in the registry's call shape: a faithful network
+        carries its model parameters, so ``params`` must be None or those it was trained
+        with; ``config``: any config with a ``margins`` field (e.g. the piisne method's).
+        Flags against ``margins`` (default: the config's, else the training config's)."""
+        if params is not None and params != self.params:
+            raise ValueError("this network was trained with other model parameters than the "
+                             "ones given: a faithful PIISNE carries its own")
+        margins = margins or getattr(config, "margins", None)
         start = time.perf_counter()
         a = self.predict_arrays(recording)
         seconds = time.perf_counter() - start

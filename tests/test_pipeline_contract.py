@@ -11,16 +11,23 @@ from baroinv.baroreflex.run.estimate_files import read_estimate
 from baroinv.baroreflex.run.pipeline import solve_file
 
 #: small trainings for the per-recording networks, the same table on every path
-TABLES = {name: {"network": {"lbfgs_iterations": 20, "adam_epochs": 1}}
+TABLES = {name: {"network": {"lbfgs_iterations": 5, "adam_epochs": 1}}
           for name in ("piisne_per_recording", "piisne_no_li")}
+
+
+def same(name: str) -> dict:
+    """The tolerance of "the same estimate": the CSV's 10 digits, and float32 rounding for the
+    networks (PyTorch's sums depend on the thread count of the process that runs them)."""
+    network = name.startswith("piisne")
+    return {"rtol": 1e-6 if network else 1e-9, "atol": 1e-6 if network else 1e-9}
 
 
 @pytest.fixture(scope="module")
 def paths(tmp_path_factory):
-    """One 120 s recording at 5 Hz on disk, and a gains file for the SMO (compare would
+    """One 90 s recording at 5 Hz on disk, and a gains file for the SMO (compare would
     otherwise calibrate gains jointly on its inputs, which solve does not)."""
     root = tmp_path_factory.mktemp("contract")
-    rec = next(generate(1, seed=21, config=SyntheticConfig(duration_s=120, fs_hz=5,
+    rec = next(generate(1, seed=21, config=SyntheticConfig(duration_s=90, fs_hz=5,
                                                            noise_bpm=0.5)))
     rec.name = "rec"
     write_recording_csv(rec, root / "rec.csv")
@@ -54,7 +61,7 @@ def test_compare_and_solve_give_the_same_estimate(name, paths, compared):
     a, b = read_estimate(estimates / name, "rec"), read_estimate(out, "rec")
     assert a.method == b.method == name and a.status == b.status
     for col in ("P", "Psp", "s", "H"):
-        assert np.allclose(getattr(a, col), getattr(b, col), rtol=1e-9, atol=1e-9), col
+        assert np.allclose(getattr(a, col), getattr(b, col), **same(name)), col
     assert np.array_equal(a.flags, b.flags)
     assert sorted(a.bands) == sorted(b.bands)
 
@@ -68,18 +75,21 @@ def test_piisne_in_compare_is_the_network_solve_uses(paths, compared):
     res, estimates = compared
     shipped = baroinv.estimate(rec, "piisne")
     assert np.allclose(read_estimate(estimates / "piisne", "rec").Psp, shipped.Psp,
-                       rtol=1e-9, atol=1e-9)
+                       **same("piisne"))
     assert "trained_on_s" not in shipped.extra
     trained = read_estimate(estimates / "piisne_per_recording", "rec")
     assert trained.extra["trained_on_s"][1] < rec.t[-1] / 2 + 1
     assert res["scored_on"].startswith("samples after")
 
 
-def test_without_a_training_method_every_method_is_scored_on_the_whole_recording(paths):
-    from baroinv.comparisons.studies.benchmark import compare
+def test_without_a_training_method_every_method_is_scored_on_the_whole_recording(paths,
+                                                                                 compared):
+    from baroinv.comparisons.studies.benchmark import _scores, _trained_until
 
-    rec, root = paths
-    res = compare([rec], root / "whole", methods=("static",), jobs=1, progress=False,
-                  oracle=False)
-    assert res["scored_on"] == "whole recording (trimmed)"
-    assert res["aggregate"]["static"]["n"] == 1
+    rec, _ = paths
+    _, estimates = compared
+    static = read_estimate(estimates / "static", "rec")
+    assert _trained_until({("static", "rec"): static}) == {}
+    whole, after = _scores(rec, static), _scores(rec, static, trained_until=rec.t[-1] / 2)
+    assert whole["Psp_smape"] == pytest.approx(static.metrics["Psp"]["smape"], rel=1e-6)
+    assert after["Psp_smape"] != whole["Psp_smape"]
