@@ -89,11 +89,11 @@ BANDS_HZ = {"<0.04 Hz": (0.0, 0.04), "Mayer": (0.04, 0.15), "resp": (0.15, 0.5),
 
 def _method_setpoints(rec, methods) -> dict:
     """P_sp [mmHg] on the recording's grid of each method's default (NaN where it failed)."""
-    from baroinv.baroreflex.estimators import registry
+    from baroinv.baroreflex.run.pipeline import estimate_recording
 
     out = {}
     for name in methods:
-        est = registry.get(name).estimate(rec)
+        est = estimate_recording(rec, name)
         out[name] = np.interp(rec.t, est.t, est.Psp) if est.ok else np.full(rec.t.size, np.nan)
     return out
 
