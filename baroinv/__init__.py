@@ -202,6 +202,8 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
 
 def _band_level(method, band, overrides: dict) -> float:
     """``band`` checked: a level in [0, 1) for a registered method that computes a band."""
+    import numbers
+
     from baroinv.baroreflex.config import has_setting
     from baroinv.baroreflex.estimators import registry
 
@@ -215,7 +217,8 @@ def _band_level(method, band, overrides: dict) -> float:
                          f"{', '.join(with_band)})")
     if "level" in overrides:
         raise ValueError("give the band's level once: band= or level=, not both")
-    if isinstance(band, bool) or not isinstance(band, int | float) or not 0.0 <= band < 1.0:
+    if isinstance(band, bool) or not isinstance(band, numbers.Real) \
+            or not 0.0 <= band < 1.0:
         raise ValueError(f"band= is the band's level, in [0, 1) (0 turns it off), not {band!r}")
     return float(band)
 
