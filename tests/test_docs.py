@@ -4,6 +4,7 @@ import importlib.util
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -100,3 +101,15 @@ def test_report_writes_every_section_and_reports_a_failure(tmp_path, monkeypatch
     assert "## A working script" in text and "- status: ok" in text
     assert "python -m platform --terse" in text and "git commit:" in text
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_report_kills_a_section_at_its_time_limit(tmp_path, monkeypatch):
+    slow = report.Section("slow", "A slow script", "timeit",
+                          ("-n", "1", "import time; time.sleep(60)"), (), "none", "Sleeps.",
+                          limit_s=2)
+    monkeypatch.setattr(report, "SECTIONS", (slow,))
+    out = tmp_path / "bench.md"
+    t0 = time.perf_counter()
+    assert report.main(["--out", str(out)]) == 1
+    assert time.perf_counter() - t0 < 30
+    assert "FAILED: time limit" in out.read_text(encoding="utf-8")

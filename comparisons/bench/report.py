@@ -22,6 +22,7 @@ import datetime as dt
 import os
 import platform
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
@@ -38,8 +39,9 @@ TAIL_LINES = 30
 @dataclass(frozen=True)
 class Section:
     """One script run. ``args`` / ``quick`` are its arguments in the full / quick report;
-    ``"{tmp}"`` in them is replaced by a fresh temporary folder. ``limit_s``: the full run's
-    time limit [s] (the quick run's is a fifth of it, at least 120 s)."""
+    ``"{tmp}"`` in them is replaced by a fresh temporary folder. ``limit_s`` /
+    ``quick_limit_s``: the full / quick run's time limit [s], after which the script and
+    every process it started are killed."""
 
     key: str
     title: str
@@ -49,6 +51,7 @@ class Section:
     seeds: str
     about: str
     limit_s: float = 900.0
+    quick_limit_s: float = 300.0
 
 
 SECTIONS: tuple[Section, ...] = (
@@ -124,18 +127,21 @@ SECTIONS: tuple[Section, ...] = (
         "101-103 (2 recordings per class and seed)",
         "P_sp and P SMAPE / NRMSE per class, inference time, a folder through `solve`."),
     Section(
-        "piisne", "PIISNE (faithful, per recording): accuracy, compute, L_ID ablation",
+        "piisne", "PIISNE (faithful, per recording): held-out accuracy and compute",
         "baroinv.comparisons.bench.piisne",
-        ("--sections", "timing,within,ablation"),
+        ("--sections", "timing,within"),
         ("--sections", "timing"),
         "fixed inside the script",
-        "Within-subject held-out accuracy, training and inference time, the ablation."),
+        "Within-subject held-out accuracy (default recipe and the paper's protocol verbatim), "
+        "training and inference time. (Its cross-subject and L_ID ablation sections train "
+        "dozens of models: run them alone.)"),
     Section(
         "reliability", "Reliability: the command line as a new user meets it",
         "baroinv.comparisons.bench.reliability",
         ("--generated", "650"), ("--generated", "20"),
         "1, 2 (simulated inputs) and the generated bad CSVs",
-        "Each case's outcome (clean, traceback, hang, partial) and the invariants."),
+        "Each case's outcome (clean, traceback, hang, partial) and the invariants.",
+        quick_limit_s=600.0),
     Section(
         "stability", "Stability constant C_H", "baroinv",
         ("stability", "--out", "{tmp}"),
@@ -157,7 +163,7 @@ class Outcome:
 
 def run_section(sec: Section, quick: bool) -> Outcome:
     """Run one section's script in a subprocess and capture what it prints."""
-    limit = max(120.0, sec.limit_s / 5) if quick else sec.limit_s
+    limit = sec.quick_limit_s if quick else sec.limit_s
     with tempfile.TemporaryDirectory(prefix=f"baroinv-bench-{sec.key}-") as tmp:
         args = [a.replace("{tmp}", tmp) for a in (sec.quick if quick else sec.args)]
         argv = [sys.executable, "-m", sec.module, *args]
@@ -165,19 +171,28 @@ def run_section(sec: Section, quick: bool) -> Outcome:
                           *(shlex.quote(a.replace(tmp, "DIR")) for a in args)])
         env = dict(os.environ, PYTHONUNBUFFERED="1")
         t0 = time.perf_counter()
+        # its own session, so that a time limit or Ctrl-C ends the scripts' own subprocesses
+        proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True, cwd=ROOT, env=env, start_new_session=True)
         try:
-            res = subprocess.run(argv, check=False, capture_output=True, text=True, timeout=limit,
-                                 cwd=ROOT, env=env)
-            rc, out, err = res.returncode, res.stdout, res.stderr
-        except subprocess.TimeoutExpired as exc:
-            rc = None
-            out = _text(exc.stdout)
-            err = _text(exc.stderr) + f"\n(killed at its time limit, {limit:.0f} s)"
+            out, err = proc.communicate(timeout=limit)
+            rc = proc.returncode
+        except subprocess.TimeoutExpired:
+            _kill_group(proc)
+            out, err = proc.communicate()
+            rc, err = None, err + f"\n(killed at its time limit, {limit:.0f} s)"
+        except BaseException:
+            _kill_group(proc)
+            proc.communicate()
+            raise
     return Outcome(sec, shown, rc, time.perf_counter() - t0, out, err)
 
 
-def _text(b) -> str:
-    return b.decode("utf-8", "replace") if isinstance(b, bytes) else (b or "")
+def _kill_group(proc: subprocess.Popen) -> None:
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
 
 
 def _git(*args: str) -> str:
