@@ -52,6 +52,7 @@ class Section:
     about: str
     limit_s: float = 900.0
     quick_limit_s: float = 300.0
+    quick_seeds: str = ""  # the quick run's seeds where they differ from ``seeds``
 
 
 SECTIONS: tuple[Section, ...] = (
@@ -64,7 +65,7 @@ SECTIONS: tuple[Section, ...] = (
         "500 (4 recordings per class)",
         "P_sp SMAPE / NRMSE per scenario class (600 s at 5 Hz), mean and std over the "
         "recordings; the oracle is each method's best grid point scored against the truth.",
-        limit_s=1200.0),
+        limit_s=1200.0, quick_seeds="500 (1 recording per class)"),
     Section(
         "scenarios-2", "Scenario suite, a second seed",
         "baroinv.comparisons.bench.scenarios",
@@ -73,14 +74,15 @@ SECTIONS: tuple[Section, ...] = (
          "--no-oracle", "--jobs", "2"),
         "510 (4 recordings per class)",
         "The same table on fresh recordings.",
-        limit_s=1200.0),
+        limit_s=1200.0, quick_seeds="510 (1 recording)"),
     Section(
         "regularizer", "The OCP's regulariser: tv2+tv against tv2",
         "baroinv.comparisons.bench.regularizer",
         ("--seeds", "1400-1401", "--n", "4", "--jobs", "2", "--no-progress"),
         ("--seeds", "1400", "--n", "1", "--scenarios", "slow", "--jobs", "2", "--no-progress"),
         "1400-1401 (4 recordings per class and seed)",
-        "Pooled, per seed and paired per recording, with static and algebraic beside."),
+        "Pooled, per seed and paired per recording, with static and algebraic beside.",
+        quick_seeds="1400 (1 recording)"),
     Section(
         "ocp", "Inverse OCP: compute in N and the 3k -> 30k growth",
         "baroinv.comparisons.bench.ocp",
@@ -94,30 +96,29 @@ SECTIONS: tuple[Section, ...] = (
         "fixed inside the script (100-102, 11, 1, 3)",
         "Noise-free errors, 12 recordings at 1 bpm, time per recording."),
     Section(
-        "preprocess", "Preprocessing sweep (Savitzky-Golay window and order, despike)",
-        "baroinv.comparisons.bench.preprocess", (), ("--n", "2", "--duration", "300"),
-        "1", "The algebraic inverse's scores for each preprocessing setting."),
-    Section(
         "bands", "Credible bands of the OCP (Laplace)",
         "baroinv.comparisons.bench.bands",
         ("--n", "4", "--seeds", "800,801", "--cost"),
         ("--n", "1", "--seeds", "800", "--scenarios", "slow", "--duration", "300"),
         "800, 801 (4 recordings per class and seed)",
-        "Coverage of the 90 % bands, width, RMSE, width / RMSE and the band's cost."),
+        "Coverage of the 90 % bands, width, RMSE, width / RMSE and the band's cost.",
+        quick_seeds="800 (1 recording)"),
     Section(
         "conformal-amortized", "Conformal bands: amortized PIISNE",
         "baroinv.comparisons.bench.conformal_bands",
         ("--method", "piisne_amortized", "--seeds", "910,911"),
         ("--method", "piisne_amortized", "--seeds", "910", "--n", "1"),
         "910, 911 (held out; 3 recordings per class and seed)",
-        "Coverage and width of the split-conformal 90 % band."),
+        "Coverage and width of the split-conformal 90 % band.",
+        quick_seeds="910 (1 recording per class)"),
     Section(
         "conformal-algebraic", "Conformal bands: algebraic inverse",
         "baroinv.comparisons.bench.conformal_bands",
         ("--method", "algebraic", "--seeds", "910,911"),
         ("--method", "algebraic", "--seeds", "910", "--n", "1"),
         "910, 911 (held out; 3 recordings per class and seed)",
-        "Coverage and width of the split-conformal 90 % band."),
+        "Coverage and width of the split-conformal 90 % band.",
+        quick_seeds="910 (1 recording per class)"),
     Section(
         "amortized", "Amortized PIISNE (shipped weights) against the other methods",
         "baroinv.comparisons.bench.amortized",
@@ -125,7 +126,8 @@ SECTIONS: tuple[Section, ...] = (
         ("--seeds", "101", "--n", "1", "--faithful-n", "0", "--folder", "0",
          "--methods", "amortized,algebraic,static"),
         "101-103 (2 recordings per class and seed)",
-        "P_sp and P SMAPE / NRMSE per class, inference time, a folder through `solve`."),
+        "P_sp and P SMAPE / NRMSE per class, inference time, a folder through `solve`.",
+        quick_seeds="101 (1 recording per class)"),
     Section(
         "piisne", "PIISNE (faithful, per recording): held-out accuracy and compute",
         "baroinv.comparisons.bench.piisne",
@@ -159,6 +161,7 @@ class Outcome:
     seconds: float
     stdout: str
     stderr: str
+    quick: bool = False
 
 
 def run_section(sec: Section, quick: bool) -> Outcome:
@@ -185,7 +188,8 @@ def run_section(sec: Section, quick: bool) -> Outcome:
             _kill_group(proc)
             proc.communicate()
             raise
-    return Outcome(sec, shown, rc, time.perf_counter() - t0, out, err)
+        out, err = out.replace(tmp, "DIR"), err.replace(tmp, "DIR")
+    return Outcome(sec, shown, rc, time.perf_counter() - t0, out, err, quick)
 
 
 def _kill_group(proc: subprocess.Popen) -> None:
@@ -233,8 +237,9 @@ def section_text(o: Outcome) -> list[str]:
     sec = o.section
     status = ("ok" if o.rc == 0 else "FAILED: time limit" if o.rc is None
               else f"FAILED: exit {o.rc}")
+    seeds = (o.quick and sec.quick_seeds) or sec.seeds
     lines = [f"## {sec.title}", "", sec.about, "",
-             f"- command: `{o.command}`", f"- seeds: {sec.seeds}",
+             f"- command: `{o.command}`", f"- seeds: {seeds}",
              f"- wall time: {o.seconds:.0f} s", f"- status: {status}", ""]
     if o.rc == 0:
         lines += ["```", o.stdout.rstrip("\n") or "(printed nothing)", "```", ""]
