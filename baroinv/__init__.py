@@ -10,6 +10,7 @@ The Python API, for notebooks; the ``baroinv`` command line calls the same funct
     df = est.to_frame()                  # pandas, indexed by t [s]
     fig = baroinv.plot(est, recording=rec)   # inline in a notebook
     baroinv.save(est, "results")             # <name>.csv + <name>.json
+    print(baroinv.cite())                    # the paper and the software, to cite
 
 Units: t in s, heart rate in bpm, pressures in mmHg. Heavy libraries (CasADi, PyTorch, Dask,
 matplotlib) load only when a function needs them.

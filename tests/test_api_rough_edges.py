@@ -47,6 +47,7 @@ print("rows", len(res["rows"]), "failed", sum(r["failed"] for r in res["rows"]),
 """
 
 
+@pytest.mark.slow
 def test_compare_from_a_plain_script_needs_no_main_guard(tmp_path):
     script = tmp_path / "plain.py"
     script.write_text(PLAIN_SCRIPT)
@@ -307,12 +308,12 @@ def test_atomic_writes_fsync_file_then_folder(tmp_path, monkeypatch):
     events = []
     real_fsync, real_replace = os.fsync, os.replace
 
-    def fsync(fd):
-        events.append(("fsync", os.path.realpath(f"/proc/self/fd/{fd}")))
+    def fsync(fd):  # the inode flushed: a rename keeps it, so it names the final file
+        events.append(("fsync", os.fstat(fd).st_ino))
         real_fsync(fd)
 
     def replace(src, dst):
-        events.append(("replace", os.path.realpath(dst)))
+        events.append(("replace", os.stat(src).st_ino))
         real_replace(src, dst)
 
     monkeypatch.setattr(os, "fsync", fsync)
@@ -320,10 +321,9 @@ def test_atomic_writes_fsync_file_then_folder(tmp_path, monkeypatch):
     target = tmp_path / "sub" / "result.json"
     atomic.write_text_atomic(target, '{"done": true}\n')
     assert target.read_text() == '{"done": true}\n'
-    kinds = [k for k, _ in events]
-    assert kinds == ["fsync", "replace", "fsync"], events
-    assert events[0][1].startswith(str(tmp_path / "sub" / ".result.json."))  # the temporary
-    assert events[1][1] == str(target) and events[2][1] == str(target.parent)
+    assert [k for k, _ in events] == ["fsync", "replace", "fsync"], events
+    assert events[0][1] == events[1][1] == target.stat().st_ino  # the data, before the rename
+    assert events[2][1] == target.parent.stat().st_ino  # then the folder holding the new name
     events.clear()
     with atomic.atomic_path(tmp_path / "fig.png") as tmp, open(tmp, "wb") as fh:
         fh.write(b"x" * 100)  # a caller that writes by its own means, e.g. savefig
