@@ -236,14 +236,17 @@ def test_a_recording_inside_the_assumptions_does_not_warn(sim):
 
 
 def test_the_warning_limits_are_the_estimators_own():
-    from baroinv.baroreflex.estimators import noise
+    from baroinv.baroreflex.estimators import noise, preprocess
     from baroinv.baroreflex.estimators.adaptive import gcv_curve
     from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
-    from baroinv.neural.windowed_data import input_preprocessing
 
     assert recording_module.NOISE_WINDOW_S == noise.WINDOW_S
     assert recording_module.NOISE_WINDOW_MIN_SAMPLES == noise.ORDER + 4
-    assert input_preprocessing().savgol_window_s == recording_module.NOISE_WINDOW_S
+    # the noise estimate at the limit rate spans exactly NOISE_WINDOW_S, below it more
+    dt = 1.0 / recording_module.MIN_RATE_HZ
+    assert preprocess.odd_window(noise.WINDOW_S, dt, noise.ORDER + 4) * dt == \
+        pytest.approx(noise.WINDOW_S, abs=dt)
+    assert preprocess.odd_window(noise.WINDOW_S, 1.0, noise.ORDER + 4) * 1.0 > 3 * noise.WINDOW_S
     assert recording_module.SMOOTHING_WINDOW_S == PreprocessConfig().savgol_window_s
     # GCV scores a window only where SMOOTHING_WINDOWS_NEEDED of it fit the recording
     n = recording_module.SMOOTHING_WINDOWS_NEEDED

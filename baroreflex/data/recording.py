@@ -38,9 +38,11 @@ OPTIONAL_COLUMNS = ("P", "Psp")
 
 # What the estimators assume of a recording (checked by Recording.assumption_problems; the
 # estimators' own constants are named, and tests/test_api_rough_edges.py holds these to them).
-#: The noise level of H is the residual to a local cubic over 2 s (estimators.noise.WINDOW_S),
-#: which needs 7 samples (ORDER + 4); the amortized network's input is smoothed over the same
-#: 2 s. Below 7 / 2 s = 3.5 Hz those windows stretch and take slow changes of H for noise.
+#: The noise level of H and its colour (white or held over beats) come from the residual to a
+#: local cubic over 2 s (estimators.noise: WINDOW_S, at least ORDER + 4 = 7 samples), on the
+#: recording's own grid. Below 7 / 2 s = 3.5 Hz that window stretches and takes slow changes
+#: of H for noise; the noise level weights the OCP's data term and sizes the bands, the colour
+#: picks the smoothing candidates and turns the OCP's prior mean on or off.
 NOISE_WINDOW_S = 2.0
 NOISE_WINDOW_MIN_SAMPLES = 7
 MIN_RATE_HZ = NOISE_WINDOW_MIN_SAMPLES / NOISE_WINDOW_S
@@ -124,10 +126,10 @@ class Recording:
         fs, T = self.sampling_rate, self.duration
         if fs < MIN_RATE_HZ:
             out.append(f"{self.name}: sampled at {fs:.3g} Hz, below {MIN_RATE_HZ:g} Hz: the "
-                       f"{NOISE_WINDOW_S:g} s windows of the noise estimate and of the amortized "
-                       f"network's input smoothing need {NOISE_WINDOW_MIN_SAMPLES} samples, so "
-                       f"they stretch to {NOISE_WINDOW_MIN_SAMPLES / fs:.3g} s and count slow "
-                       "heart-rate changes as noise (resample or record at 5 Hz or more)")
+                       f"{NOISE_WINDOW_S:g} s window that estimates the noise level and colour "
+                       f"needs {NOISE_WINDOW_MIN_SAMPLES} samples, so it stretches to "
+                       f"{NOISE_WINDOW_MIN_SAMPLES / fs:.3g} s and counts slow heart-rate "
+                       "changes as noise (record at 5 Hz or more)")
         if T < MIN_DURATION_S:
             out.append(f"{self.name}: {T:.3g} s long, below {MIN_DURATION_S:g} s "
                        f"({SMOOTHING_WINDOWS_NEEDED} x the {SMOOTHING_WINDOW_S:g} s smoothing "
