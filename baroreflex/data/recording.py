@@ -48,8 +48,9 @@ NOISE_WINDOW_MIN_SAMPLES = 7
 MIN_RATE_HZ = NOISE_WINDOW_MIN_SAMPLES / NOISE_WINDOW_S
 #: The default Savitzky-Golay window of H, dH/dt, d2H/dt2 (PreprocessConfig.savgol_window_s);
 #: the GCV window choice (estimators.adaptive.gcv_curve) considers a window only where three
-#: of it fit the recording, so below 3 x 12 s the smoothing is chosen from short windows only
-#: and the polynomial fits at the two ends cover most of the recording.
+#: of it fit the recording, so below 3 x 12 s the smoothing is chosen from short windows only,
+#: and with the 12 s window the two ends (half a window each, one polynomial fit apiece) take
+#: up over a third of the recording.
 SMOOTHING_WINDOW_S = 12.0
 SMOOTHING_WINDOWS_NEEDED = 3
 MIN_DURATION_S = SMOOTHING_WINDOWS_NEEDED * SMOOTHING_WINDOW_S
@@ -134,8 +135,9 @@ class Recording:
             out.append(f"{self.name}: {T:.3g} s long, below {MIN_DURATION_S:g} s "
                        f"({SMOOTHING_WINDOWS_NEEDED} x the {SMOOTHING_WINDOW_S:g} s smoothing "
                        f"window): the smoothing window is chosen among windows up to "
-                       f"{T / SMOOTHING_WINDOWS_NEEDED:.3g} s only, and the fits at the two "
-                       "ends cover most of the recording")
+                       f"{T / SMOOTHING_WINDOWS_NEEDED:.3g} s only, and with the "
+                       f"{SMOOTHING_WINDOW_S:g} s window the two ends, half a window each "
+                       "fitted by one polynomial, take up over a third of it")
         if calibration_window_s is not None and T < calibration_window_s:
             out.append(f"{self.name}: {T:.3g} s long, shorter than the "
                        f"{calibration_window_s:g} s calibration window: H0 and DeltaV are "
