@@ -69,7 +69,8 @@ def test_psp_axis_stays_with_the_data_when_the_band_explodes_at_an_edge():
     span = data_hi - data_lo
     assert data_lo - span <= lo < data_lo and data_hi < hi <= data_hi + span
     note = panel_texts(ax_u)
-    assert "clipped" in note and "-857" in note and "1198" in note and "117-120 s" in note
+    assert "clipped" in note and "-857" in note and "1198" in note
+    assert "beyond the axis at 117-120 s" in note
     # the band is still drawn, clipped to the axis rather than left out
     fills = [c for c in ax_u.collections if c.get_label().endswith("band")]
     assert len(fills) == 1
@@ -184,7 +185,8 @@ def _shown(axis):
     """The tick labels the axis draws (the locator also returns ticks beyond the limits)."""
     lo, hi = sorted(axis.get_view_interval())
     k = 0 if axis.axis_name == "x" else 1
-    return [lab for lab in axis.get_ticklabels() if lo <= lab.get_position()[k] <= hi]
+    return [lab for lab in axis.get_ticklabels(which="both")
+            if lo <= lab.get_position()[k] <= hi]
 
 
 def _overlapping(boxes):
@@ -201,10 +203,10 @@ METHODS = ["algebraic", "ocp", "piisne", "piisne_no_li", "piisne_amortized",
            "piisne_per_recording", "smo", "static", "ukf", "wiener"]
 
 
-def rows_for(methods, seed=0):
+def rows_for(methods, seed=0, decades=(-4, -1)):
     rng = np.random.default_rng(seed)
     return [{"method": m, "failed": False, "seconds": float(rng.uniform(0.1, 100)),
-             **{f"{v}_{k}": float(10 ** rng.uniform(-4, -1)) for v in ("H", "P", "Psp")
+             **{f"{v}_{k}": float(10 ** rng.uniform(*decades)) for v in ("H", "P", "Psp")
                 for k in ("nrmse", "smape")}}
             for m in methods for _ in range(3)]
 
@@ -218,9 +220,11 @@ def test_the_overlap_measure_finds_names_that_run_into_each_other():
     assert _overlapping(_boxes(renderer, _shown(ax.xaxis)))
 
 
-@pytest.mark.parametrize("metric", ["nrmse", "smape"])
-def test_every_method_name_on_the_error_plot_reads(metric):
-    fig = error_figure(rows_for(METHODS), METHODS, metric)
+@pytest.mark.parametrize("metric, decades", [("nrmse", (-4, -1)), ("smape", (-4, -1)),
+                                             ("nrmse", (-2.7, -1.7)), ("nrmse", (-0.7, -0.4))])
+def test_every_name_and_number_on_the_error_plot_reads(metric, decades):
+    # within a decade or less, log axes label their minor ticks too: those must not collide
+    fig = error_figure(rows_for(METHODS, decades=decades), METHODS, metric)
     renderer = _draw(fig)
     axes = fig.axes
     names = [t.get_text() for t in _shown(axes[0].yaxis)]

@@ -202,11 +202,11 @@ def _clip_note(ax, lims, parts, unit="mmHg"):
             t = np.asarray(t, float)
             edges = np.flatnonzero(np.diff(np.concatenate([[0], out.astype(int), [0]])))
             runs = list(zip(edges[::2], edges[1::2] - 1, strict=True))
-            when = (", ".join(f"{t[i]:.0f}-{t[j]:.0f} s" if t[j] - t[i] >= 0.5
-                              else f"{t[i]:.0f} s" for i, j in runs)
-                    if len(runs) <= 3 else f"{100 * out.mean():.0f} % of the samples")
-            notes.append(f"{label} reaches {np.nanmin(a):.0f} to {np.nanmax(b):.0f} {unit} "
-                         f"({when})")
+            when = ("at " + ", ".join(f"{t[i]:.0f}-{t[j]:.0f} s" if t[j] - t[i] >= 0.5
+                                      else f"{t[i]:.0f} s" for i, j in runs)
+                    if len(runs) <= 3 else f"in {100 * out.mean():.0f} % of the samples")
+            notes.append(f"{label} reaches {np.nanmin(a):.0f} to {np.nanmax(b):.0f} {unit}, "
+                         f"beyond the axis {when}")
     if not notes:
         return None
     text = "axis clipped to the data: " + "; ".join(notes)
@@ -307,7 +307,7 @@ def plot_estimates(estimates, recording=None, *, axes=None, title: str | None = 
         ax.set_ylabel(LABELS[key])
         ax.set_title(PANEL_TITLES[key], loc="left", fontsize=9)
         ax.grid(alpha=0.3)
-        legend_outside(ax)
+        legend_outside(ax, markerscale=3)
     ax_s.set_ylim(-0.02, 1.02)
     ax_s.set_xlabel(LABELS["t"])
     if title or recording is not None:

@@ -11,6 +11,19 @@ from baroinv.comparisons.studies.figures import plot_reconstruction
 _VARIABLES = {"H": "heart rate H", "P": "arterial pressure P", "Psp": "set-point P_sp"}
 
 
+def _readable_log_ticks(axis, max_ratio: float = 30.0):
+    """Within a span of less than ``max_ratio`` a log axis labels its minor ticks in
+    scientific notation and they run into each other: a few plain, evenly spaced labels
+    instead, the minor ticks unlabelled."""
+    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullFormatter
+
+    lo, hi = sorted(axis.get_view_interval())
+    if lo > 0 and hi / lo < max_ratio:
+        axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}"))
+        axis.set_minor_formatter(NullFormatter())
+
+
 def error_figure(rows, methods, metric: str):
     """Box plots of ``metric`` ("nrmse" or "smape") per method, one panel per variable.
 
@@ -38,6 +51,7 @@ def error_figure(rows, methods, metric: str):
                 patch.set_facecolor(method_color(m))
                 patch.set_alpha(0.7)
         ax.set_xscale("log")
+        _readable_log_ticks(ax.xaxis)
         ax.set_title(f"{_VARIABLES[v]}", fontsize=10)
         ax.set_xlabel(f"{metric.upper()} (dimensionless, log scale)")
         ax.grid(axis="x", alpha=0.3)
