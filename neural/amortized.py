@@ -105,11 +105,14 @@ class AmortizedPIISNE:
                 out.append(f"{name} {v:.3g}{unit} outside the training range [{a:.3g}, {b:.3g}]")
         return out
 
-    def estimate(self, recording: Recording, params: Parameters | None = None,
-                 margins: Margins | None = None) -> Estimate:
-        """P and P_sp of ``recording`` with model parameters ``params``; flags against
-        ``margins`` (default: the training margins). Parameters outside the training prior
-        give a FAILED estimate (on the recording's t [s]) whose message names them."""
+    def estimate(self, recording: Recording, params: Parameters | None = None, config=None,
+                 *, margins: Margins | None = None) -> Estimate:
+        """P and P_sp of ``recording`` with model parameters ``params``, in the registry's
+        call shape; ``config``: any config with a ``margins`` field (e.g. the piisne
+        method's). Flags against ``margins`` (default: the config's, else the training
+        margins). Parameters outside the training prior give a FAILED estimate (on the
+        recording's t [s]) whose message names them."""
+        margins = margins or getattr(config, "margins", None)
         p = params or Parameters()
         start = time.perf_counter()
         outside_prior = self.prior.violations(p)

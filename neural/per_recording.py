@@ -17,7 +17,6 @@ from dataclasses import asdict, dataclass, field, replace
 
 from baroinv.baroreflex.data.recording import Recording
 from baroinv.baroreflex.estimators.result import Estimate, failed_estimate
-from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.neural.train import PIISNEConfig
 
@@ -26,18 +25,15 @@ from baroinv.neural.train import PIISNEConfig
 class PerRecordingConfig:
     """``train_fraction``: the share of the recording's samples, from its start, that the
     network trains on (the paper: the first half); ``network``: the training settings
-    (``train_samples`` is set from ``train_fraction``); ``margins``: A_stab margins for the
-    flags (None: the network's)."""
+    (``train_samples`` is set from ``train_fraction``; its ``margins`` are the A_stab margins
+    the network trains with and the estimate is flagged against)."""
 
     train_fraction: float = 0.5
     network: PIISNEConfig = field(default_factory=PIISNEConfig)
-    margins: Margins | None = None
 
     def __post_init__(self):
         if not 0.0 < self.train_fraction <= 1.0:
             raise ValueError("train_fraction must be in (0, 1]")
-        if isinstance(self.margins, dict):  # a [piisne_per_recording.margins] table
-            object.__setattr__(self, "margins", Margins(**self.margins))
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -61,7 +57,7 @@ def estimate(recording: Recording, params: Parameters | None = None,
     except (TrainingCollapsed, ValueError) as err:
         return failed_estimate(recording.t, method=method, message=f"{recording.name}: {err}",
                                params=p, config=cfg, seconds=time.perf_counter() - start)
-    est = model.estimate(recording, margins=cfg.margins)
+    est = model.estimate(recording)
     est.method = method
     est.extra["train_seconds"] = model.info["seconds"]
     est.extra["trained_on_s"] = [float(recording.t[0]), float(recording.t[n - 1])]

@@ -200,8 +200,9 @@ def test_checkpoint_round_trip_and_refusals(tiny, tmp_path):
     torch.save(blob, bad)
     with pytest.raises(CheckpointError, match="faithful"):
         load_amortized(bad)
-    with pytest.raises(ValueError, match="outside the amortized network's training prior"):
-        loaded.estimate(rec, Parameters(DeltaV=80.0))
+    est = loaded.estimate(rec, Parameters(DeltaV=80.0))  # a FAILED estimate, as elsewhere
+    assert est.status == "failed"
+    assert "outside the amortized network's training prior" in est.message
 
 
 def test_a_recording_outside_the_training_context_is_flagged(tiny):

@@ -41,7 +41,7 @@ def compared(paths):
 
     rec, root = paths
     res = compare([rec], root / "compare", methods=tuple(registry.names()),
-                  gains=str(root / "gains.json"), jobs=1, progress=False, oracle=False,
+                  gains=str(root / "gains.json"), jobs=0, progress=False, oracle=False,
                   tables=TABLES)
     return res, root / "compare" / "estimates"
 

@@ -91,12 +91,11 @@ def estimate_recording(recording: Recording, method="algebraic", *,
         m = methods.get(method) if isinstance(method, str) else method
         est = estimate_in_segments(m.estimate, recording, params=p,
                                    config=config or m.default_config())
-    elif hasattr(method, "estimate"):
+    elif hasattr(method, "estimate"):  # a fitted network, in the registry's call shape
         if cal_info is not None:
             raise ValueError("a fitted estimator carries its own parameters: calibrate "
                              "before training, or use a registered method")
-        est = estimate_in_segments(lambda rec, params, config: method.estimate(rec),
-                                   recording)
+        est = estimate_in_segments(method.estimate, recording, params=params, config=config)
     else:
         raise ValueError(f"method must be a name ({', '.join(methods.names())}), a Method or "
                          f"a fitted estimator, not {type(method).__name__}")
