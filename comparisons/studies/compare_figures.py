@@ -13,15 +13,21 @@ _VARIABLES = {"H": "heart rate H", "P": "arterial pressure P", "Psp": "set-point
 
 def _readable_log_ticks(axis, max_ratio: float = 30.0):
     """Within a span of less than ``max_ratio`` a log axis labels its minor ticks in
-    scientific notation and they run into each other: a few plain, evenly spaced labels
-    instead, the minor ticks unlabelled."""
-    from matplotlib.ticker import FuncFormatter, MaxNLocator, NullFormatter
+    scientific notation and they run into each other: plain labels at 1, 2, 5 x 10^k (a
+    few evenly spaced ones where fewer than three of those fall inside), minor ticks
+    unlabelled."""
+    import numpy as np
+    from matplotlib.ticker import FixedLocator, FuncFormatter, MaxNLocator, NullFormatter
 
     lo, hi = sorted(axis.get_view_interval())
-    if lo > 0 and hi / lo < max_ratio:
-        axis.set_major_locator(MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
-        axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}"))
-        axis.set_minor_formatter(NullFormatter())
+    if not (lo > 0 and hi / lo < max_ratio):
+        return
+    k = np.arange(np.floor(np.log10(lo)), np.ceil(np.log10(hi)) + 1)
+    ticks = [m * 10.0 ** e for e in k for m in (1, 2, 5) if lo <= m * 10.0 ** e <= hi]
+    axis.set_major_locator(FixedLocator(ticks) if len(ticks) >= 3
+                           else MaxNLocator(nbins=4, steps=[1, 2, 2.5, 5, 10]))
+    axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:.2g}"))
+    axis.set_minor_formatter(NullFormatter())
 
 
 def error_figure(rows, methods, metric: str):
