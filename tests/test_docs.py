@@ -73,12 +73,13 @@ def test_readme_links_the_benchmarks_and_the_measurements():
 def test_report_sections_name_existing_scripts_and_options(sec):
     assert runnable(sec.module), sec.module
     if sec.module == "baroinv":
-        assert sec.args[0] in cli_commands() and sec.quick[0] == sec.args[0]
+        assert sec.args[0] in cli_commands()
+        assert sec.quick is None or sec.quick[0] == sec.args[0]
         return
     assert sec.module.startswith("baroinv.comparisons.bench.")
     script = ROOT / "comparisons" / "bench" / (sec.module.rsplit(".", 1)[1] + ".py")
     source = script.read_text(encoding="utf-8")
-    for option in {a for a in sec.args + sec.quick if a.startswith("--")}:
+    for option in {a for a in sec.args + (sec.quick or ()) if a.startswith("--")}:
         assert f'"{option}"' in source, f"{sec.key}: {script.name} has no {option}"
 
 
@@ -101,6 +102,17 @@ def test_report_writes_every_section_and_reports_a_failure(tmp_path, monkeypatch
     assert "## A working script" in text and "- status: ok" in text
     assert "python -m platform --terse" in text and "git commit:" in text
     assert not list(tmp_path.glob(".*.part"))
+
+
+def test_quick_report_leaves_out_sections_without_a_quick_configuration(tmp_path, monkeypatch):
+    ok = report.Section("ok", "A working script", "platform", (), ("--terse",), "none", "-")
+    full_only = report.Section("full", "A long script", "platform", (), None, "none", "-")
+    monkeypatch.setattr(report, "SECTIONS", (ok, full_only))
+    out = tmp_path / "bench.md"
+    assert report.main(["--quick", "--out", str(out)]) == 0
+    text = out.read_text(encoding="utf-8")
+    assert "## A working script" in text and "A long script" not in text
+    assert "Quick run" in text
 
 
 def test_report_kills_a_section_at_its_time_limit(tmp_path, monkeypatch):

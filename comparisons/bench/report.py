@@ -10,9 +10,10 @@ with its command and the last lines of its stderr, and the others still run. The
 with the date (UTC), the machine (cores, load average) and the git commit, and is written
 atomically (a temporary file, then a rename), so a killed run leaves the previous file.
 
-``--quick`` runs every script on a few small recordings (minutes in all): it checks that the
-scripts and this report work, and its numbers mean nothing. The full run is sized for about
-40 min on a 2-core machine.
+``--quick`` runs the scripts on a few small recordings (about 8 min in all on a loaded
+2-core machine; the reliability rerun, which has no small configuration, is left out): it
+checks that the scripts and this report work, and its numbers mean nothing. The full run
+is sized for about 40 min on a 2-core machine.
 """
 
 from __future__ import annotations
@@ -38,8 +39,9 @@ TAIL_LINES = 30
 
 @dataclass(frozen=True)
 class Section:
-    """One script run. ``args`` / ``quick`` are its arguments in the full / quick report;
-    ``"{tmp}"`` in them is replaced by a fresh temporary folder. ``limit_s`` /
+    """One script run. ``args`` / ``quick`` are its arguments in the full / quick report
+    (``quick`` None: left out of the quick report, the script having no small
+    configuration); ``"{tmp}"`` in them is replaced by a fresh temporary folder. ``limit_s`` /
     ``quick_limit_s``: the full / quick run's time limit [s], after which the script and
     every process it started are killed."""
 
@@ -47,7 +49,7 @@ class Section:
     title: str
     module: str
     args: tuple[str, ...]
-    quick: tuple[str, ...]
+    quick: tuple[str, ...] | None
     seeds: str
     about: str
     limit_s: float = 900.0
@@ -140,10 +142,10 @@ SECTIONS: tuple[Section, ...] = (
     Section(
         "reliability", "Reliability: the command line as a new user meets it",
         "baroinv.comparisons.bench.reliability",
-        ("--generated", "650"), ("--generated", "20"),
+        ("--generated", "650"), None,
         "1, 2 (simulated inputs) and the generated bad CSVs",
-        "Each case's outcome (clean, traceback, hang, partial) and the invariants.",
-        quick_limit_s=600.0),
+        "Each case's outcome (clean, traceback, hang, partial) and the invariants. "
+        "(Its fixed cases take minutes: the quick report leaves it out.)"),
     Section(
         "stability", "Stability constant C_H", "baroinv",
         ("stability", "--out", "{tmp}"),
@@ -263,13 +265,13 @@ def main(argv=None) -> int:
         for s in SECTIONS:
             print(f"{s.key:20} python -m {s.module} {' '.join(s.args)}")
         return 0
-    chosen = SECTIONS
+    chosen = tuple(s for s in SECTIONS if s.quick is not None or not args.quick)
     if args.sections:
         keys = args.sections.split(",")
         unknown = sorted(set(keys) - {s.key for s in SECTIONS})
         if unknown:
             ap.error(f"unknown section(s): {', '.join(unknown)} (see --list)")
-        chosen = tuple(s for s in SECTIONS if s.key in keys)
+        chosen = tuple(s for s in chosen if s.key in keys)
     started = dt.datetime.now(dt.UTC)
     lines = header(args.quick, started)
     t0, failed = time.perf_counter(), []
