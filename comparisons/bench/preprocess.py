@@ -15,6 +15,7 @@ from dataclasses import replace
 
 import numpy as np
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
+from baroinv.baroreflex.estimators.adaptive import WindowChoice
 from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig, estimate
 from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
 
@@ -22,7 +23,9 @@ from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
 def sweep(recordings, windows, orders, base: PreprocessConfig) -> list[dict]:
     rows = []
     for w, o in itertools.product(windows, orders):
-        cfg = AlgebraicConfig(preprocess=replace(base, savgol_window_s=w, savgol_order=o))
+        # the window as given: the adaptive choice would pick its own and every row be one
+        cfg = AlgebraicConfig(preprocess=replace(base, savgol_window_s=w, savgol_order=o),
+                              window=WindowChoice(adaptive=False))
         scores = [estimate(r, config=cfg).metrics for r in recordings]
         row = {"window_s": w, "order": o}
         for var in ("P", "Psp"):
