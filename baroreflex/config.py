@@ -1,4 +1,5 @@
-"""Typed configuration from TOML files, with a schema checked before any work starts.
+"""Typed configuration, one strict schema on every path: TOML files, the command line's
+``--config FILE`` and flags, and the Python API's named overrides.
 
 A TOML file holds tables named after the config sections, e.g.::
 
@@ -11,23 +12,32 @@ A TOML file holds tables named after the config sections, e.g.::
     [ocp.margins]
     eps_sat = 0.01
 
-The schema is the dataclasses themselves (their fields and type annotations):
+The schema is the frozen dataclasses themselves (their fields and type annotations), checked
+by pydantic (v2, strict mode, extra keys forbidden) through a table type derived from each
+dataclass; the dataclass is then built with ``dataclasses.replace`` so its own
+``__post_init__`` checks (ranges, choices) run too:
 
-* an unknown section, sub-section or key is an error (a typo must not be ignored), and so
-  is a top-level key that is not a table (:func:`check_sections`);
+* an unknown section, sub-section or key is an error (a typo must not be ignored), with a
+  did-you-mean (difflib), and so is a top-level key that is not a table
+  (:func:`check_sections`);
 * a value of the wrong type is an error naming the key: ``true`` is not a number, ``"200"``
-  is not an integer, ``1.5`` is not an integer, a number is not ``true``/``false``;
+  and ``1.5`` are not integers, ``"no"`` and ``1`` are not ``true``/``false``; a field
+  annotated ``Literal[...]`` takes only those values;
 * every number must be finite and not negative: every number in these settings is a
-  time, a rate, a count, a size, a tolerance or a weight. Dataclasses add their own
-  checks (ranges, choices) in ``__post_init__``; a ``ValueError`` there is reported too.
+  time, a rate, a count, a size, a tolerance or a weight. A field annotated
+  ``Annotated[float, pydantic.Field(...)]`` has its own range instead.
 
-Every problem raises :class:`ConfigError` with one line.
+Every problem raises :class:`ConfigError` with one line, the same line whichever path the
+value came by (given the same location prefix: ``[ocp] `` for a TOML section).
+pydantic is imported on first validation, not with this module (``baroinv --help`` stays fast).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
+import difflib
+import functools
+import operator
 import os
 import stat
 import tomllib
@@ -35,6 +45,7 @@ import types
 import typing
 from collections.abc import Iterable
 from pathlib import Path
+from typing import Annotated, Any
 
 from baroinv.baroreflex.messages import one_line
 
@@ -77,179 +88,327 @@ def check_sections(data: dict, known: Iterable[str], source="config") -> None:
             raise ConfigError(f"{source}: top-level key {key!r} is not a section; settings "
                               f"go into tables ({', '.join(f'[{k}]' for k in known)})")
         if key not in known:
+            meant = difflib.get_close_matches(key, known, n=1)
+            hint = f"; did you mean [{meant[0]}]?" if meant else ""
             raise ConfigError(f"{source}: unknown section [{key}] (known: "
-                              f"{', '.join(f'[{k}]' for k in known)})")
+                              f"{', '.join(f'[{k}]' for k in known)}){hint}")
 
 
-def from_mapping(cls, data: dict, where: str = ""):
-    """Build dataclass ``cls`` from ``data``, recursing into nested dataclass fields."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{where or cls.__name__}: expected a table, got "
-                          f"{_shown(data)}")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(fields)
-    if unknown:
-        paths = _field_paths(cls)
-        meant = [".".join(paths[k][0]) for k in sorted(unknown) if len(paths.get(k, [])) == 1]
-        hint = f"; did you mean {', '.join(meant)}?" if meant else ""
-        label = where.strip().rstrip(".") or cls.__name__
-        raise ConfigError(f"{label}: unknown key(s) {', '.join(sorted(unknown))}"
-                          f" (known: {', '.join(sorted(fields))}){hint}")
-    hints = typing.get_type_hints(cls)
-    kwargs = {}
-    defaults = cls()
-    for key, value in data.items():
-        current = getattr(defaults, key)
-        if dataclasses.is_dataclass(current):
-            kwargs[key] = from_mapping(type(current), value, f"{where}{key}.")
-        else:
-            kwargs[key] = typed_value(value, hints.get(key, typing.Any), f"{where}{key}")
-    try:
-        return cls(**kwargs)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"{where or cls.__name__}: {str(err).splitlines()[0]}") from None
+# ----------------------------------------------------------------------------- the schema
 
 
-def typed_value(value, hint, name: str):
-    """``value`` checked against the annotation ``hint`` (rules in the module docstring)."""
+def _unannotated(hint):
+    return typing.get_args(hint)[0] if typing.get_origin(hint) is Annotated else hint
+
+
+def _dataclass_in(hint) -> type | None:
+    """The config dataclass a field annotated ``hint`` holds (alone or in a union), or None."""
+    hint = _unannotated(hint)
+    if dataclasses.is_dataclass(hint) and isinstance(hint, type):
+        return hint
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):
+        return next((a for a in map(_dataclass_in, typing.get_args(hint)) if a), None)
+    return None
+
+
+@functools.cache
+def _hints(cls) -> dict:
+    return typing.get_type_hints(cls, include_extras=True)
+
+
+def _settable(cls) -> list[str]:
+    return [f.name for f in dataclasses.fields(cls) if f.init]
+
+
+@functools.cache
+def _table_type(cls):
+    """The table type pydantic checks for dataclass ``cls``: a TypedDict of its fields, every
+    key optional (a missing one keeps its value), strict, unknown keys refused."""
+    from pydantic import ConfigDict, with_config
+    from typing_extensions import TypedDict
+
+    hints = _hints(cls)
+    fields = {name: _table_hint(hints.get(name, Any)) for name in _settable(cls)}
+    table = TypedDict(f"{cls.__name__}Table", fields, total=False)
+    return with_config(ConfigDict(strict=True, extra="forbid"))(table)
+
+
+@functools.cache
+def _adapter(cls):
+    from pydantic import TypeAdapter
+
+    return TypeAdapter(_table_type(cls))
+
+
+def _table_hint(hint):
+    """A field's annotation as the table type checks it (rules in the module docstring)."""
+    from pydantic import Field
+
     origin, args = typing.get_origin(hint), typing.get_args(hint)
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        problems = []
-        for arg in (a for a in args if a is not type(None)):
-            try:
-                return typed_value(value, arg, name)
-            except ConfigError as err:
-                problems.append(str(err))
-        raise ConfigError(problems[0] if len(problems) == 1 else
-                          f"{name}: {_shown(value)} fits none of {hint}")
-    if origin is tuple:
-        if not isinstance(value, list | tuple):
-            raise ConfigError(f"{name}: expected an array of {len(args)}, got {_shown(value)}")
-        items = args[:1] * len(value) if len(args) == 2 and args[1] is Ellipsis else args
-        if len(value) != len(items):
-            raise ConfigError(f"{name}: expected {len(items)} values, got {len(value)}")
-        return tuple(typed_value(v, a, f"{name}[{i}]") for i, (v, a) in
-                     enumerate(zip(value, items, strict=True)))
+    if origin is Annotated:  # the field declares its own constraints
+        return hint
     if dataclasses.is_dataclass(hint):
-        return from_mapping(hint, value, f"{name}.")
-    if hint is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name}: expected true or false, got {_shown(value)}")
-        return value
+        return _table_type(hint)
+    if origin in (typing.Union, types.UnionType):
+        return functools.reduce(operator.or_, map(_table_hint, args))
+    if origin is tuple:
+        return tuple[tuple(a if a is Ellipsis else _table_hint(a) for a in args)]
     if hint is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name}: expected an integer, got {_shown(value)}")
-        return _non_negative(value, name)
+        return Annotated[int, Field(ge=0)]
     if hint is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{name}: expected a number, got {_shown(value)}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{name}: {value} is not a finite number")
-        return _non_negative(float(value), name)
-    if hint is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{name}: expected a string, got {_shown(value)}")
+        return Annotated[float, Field(ge=0, allow_inf_nan=False)]
+    return hint
+
+
+def _prepare(hint, value):
+    """``value`` in the form the table type checks: arrays as tuples, NumPy scalars as Python
+    numbers, a config object of the field's own class (exactly) as the table of its fields."""
+    if getattr(value, "shape", None) == () and hasattr(value, "dtype"):
+        value = value.item()
+    cls = _dataclass_in(hint)
+    if cls is not None:
+        if type(value) is cls:  # a subclass is another schema: refused below
+            value = {name: getattr(value, name) for name in _settable(cls)}
+        if isinstance(value, dict):
+            hints = _hints(cls)
+            return {k: _prepare(hints.get(k, Any), v) for k, v in value.items()}
         return value
+    if isinstance(value, list | tuple):
+        return tuple(_prepare(Any, v) for v in value)
     return value
 
 
-def _non_negative(value, name):
-    if value < 0:
-        raise ConfigError(f"{name}: {value} is negative (a time, rate, count, size or weight "
-                          "must be >= 0)")
-    return value
+# ----------------------------------------------------------------------------- messages
+
+
+def _location(where: str, path) -> str:
+    return (where + ".".join(path)).rstrip(" .")
 
 
 def _shown(value) -> str:
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return f"a {type(value).__name__} object"
     kind = {bool: "a boolean", str: "a string", int: "an integer", float: "a number",
-            list: "an array", dict: "a table"}.get(type(value), type(value).__name__)
+            list: "an array", tuple: "an array", dict: "a table"}.get(type(value),
+                                                                        type(value).__name__)
     text = repr(value) if not isinstance(value, bool) else str(value).lower()
     return f"{kind} ({text[:40]})"
 
 
+def _walk(cls, loc) -> tuple[object, list[str]]:
+    """The annotation at pydantic's error location ``loc`` and its dotted path."""
+    hint, path = cls, []
+    for part in loc:
+        inner = _unannotated(hint)
+        sub = _dataclass_in(hint)
+        if isinstance(part, str) and sub is not None and part in _settable(sub):
+            hint = _hints(sub).get(part, Any)
+            path.append(part)
+        elif isinstance(part, int) and typing.get_origin(inner) is tuple and path:
+            args = typing.get_args(inner)
+            hint = args[0] if len(args) == 2 and args[1] is Ellipsis else \
+                args[min(part, len(args) - 1)]
+            path[-1] += f"[{part}]"
+    return hint, path
+
+
+def _unknown_keys(cls, keys: list[str], label: str) -> str:
+    """Unknown keys at the level of dataclass ``cls``, with what each was likely meant to
+    be: the path of a setting of that name deeper down, else the closest name (difflib)."""
+    paths = _field_paths(cls)
+    unique = {name: found[0] for name, found in paths.items() if len(found) == 1}
+    meant = []
+    for key in keys:
+        if key in unique:
+            meant.append(".".join(unique[key]))
+        elif close := difflib.get_close_matches(key, list(unique), n=1):
+            meant.append(".".join(unique[close[0]]))
+    hint = f"; did you mean {', '.join(dict.fromkeys(meant))}?" if meant else ""
+    named = f"no setting{'s' if len(keys) > 1 else ''} named {', '.join(map(repr, keys))}"
+    return f"{label}: {named} (known: {', '.join(sorted(_settable(cls)))}){hint}"
+
+
+_LIMITS = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<",
+           "less_than_equal": "<="}
+_EXPECTED = {"int_type": "an integer", "float_type": "a number", "bool_type": "true or false",
+             "string_type": "a string"}
+
+
+def _problem(error: dict, hint) -> str:
+    kind, value, ctx = error["type"], error.get("input"), error.get("ctx") or {}
+    if kind in _EXPECTED:
+        return f"expected {_EXPECTED[kind]}, got {_shown(value)}"
+    if kind == "finite_number":
+        return f"{value} is not a finite number"
+    if kind == "greater_than_equal" and ctx.get("ge") == 0:
+        return f"{value} is negative (a time, rate, count, size or weight must be >= 0)"
+    if kind in _LIMITS:
+        limit = next(iter(ctx.values()), "")
+        return f"{value} must be {_LIMITS[kind]} {limit}"
+    if kind == "literal_error":
+        return f"expected one of {ctx.get('expected')}, got {_shown(value)}"
+    if kind == "dict_type":
+        sub = _dataclass_in(hint)
+        what = f"a table of {sub.__name__} settings (or a {sub.__name__})" if sub else "a table"
+        return f"expected {what}, got {_shown(value)}"
+    args = typing.get_args(_unannotated(hint))
+    fixed = not (len(args) == 2 and args[1] is Ellipsis)
+    if kind == "tuple_type":
+        return f"expected an array{f' of {len(args)}' if fixed else ''}, got {_shown(value)}"
+    if kind in ("too_long", "too_short"):
+        return f"expected {ctx.get('max_length', len(args))} values, got " \
+               f"{ctx.get('actual_length')}"
+    return f"{error['msg']}, got {_shown(value)}"
+
+
+def _config_error(cls, err, where: str) -> ConfigError:
+    """pydantic's ``ValidationError`` on a table for ``cls`` as one line: unknown keys first
+    (a typo explains the rest), else the first problem."""
+    errors = err.errors()
+    extra = [e for e in errors if e["type"] == "extra_forbidden"]
+    if extra:
+        parent = extra[0]["loc"][:-1]
+        keys = sorted(str(e["loc"][-1]) for e in extra if e["loc"][:-1] == parent)
+        hint, path = _walk(cls, parent)
+        return ConfigError(_unknown_keys(_dataclass_in(hint), keys, _location(where, path)))
+    first = errors[0]
+    loc = first["loc"]
+    if first["type"] == "missing" and loc and isinstance(loc[-1], int):  # a short array
+        hint, path = _walk(cls, loc[:-1])
+        given = len(first["input"]) if isinstance(first["input"], tuple) else "fewer"
+        return ConfigError(f"{_location(where, path)}: expected "
+                           f"{len(typing.get_args(_unannotated(hint)))} values, got {given}")
+    hint, path = _walk(cls, loc)
+    return ConfigError(f"{_location(where, path)}: {_problem(first, hint)}")
+
+
+# ----------------------------------------------------------------------------- building
+
+
+def from_mapping(cls, data: dict, where: str = "", base=None):
+    """Dataclass ``cls`` from the TOML-style table ``data`` (nested dicts for nested
+    dataclasses), every value checked (module docstring). ``base``: the instance whose values
+    the keys not in ``data`` keep (the defaults, ``cls()``, when None). ``where`` starts every
+    message (e.g. ``"[ocp] "``; the class name when empty)."""
+    where = where or f"{cls.__name__}."
+    if not isinstance(data, dict):
+        raise ConfigError(f"{_location(where, ())}: expected a table, got {_shown(data)}")
+    from pydantic import ValidationError
+
+    try:
+        table = _adapter(cls).validate_python(_prepare(cls, data))
+    except ValidationError as err:
+        raise _config_error(cls, err, where) from None
+    return _build(cls, table, cls() if base is None else base, where, ())
+
+
+def _build(cls, table: dict, base, where: str, path: tuple):
+    """``dataclasses.replace`` level by level, all changes of one level at once (so fields
+    validated together, like a window and its overlap, may change together)."""
+    hints = _hints(cls)
+    changes = {}
+    for key, value in table.items():
+        sub = _dataclass_in(hints.get(key, Any))
+        if sub is not None and isinstance(value, dict):
+            current = getattr(base, key)
+            changes[key] = _build(sub, value, current if isinstance(current, sub) else sub(),
+                                  where, (*path, key))
+        else:
+            changes[key] = value
+    try:
+        return dataclasses.replace(base, **changes)
+    except ConfigError:
+        raise
+    except (TypeError, ValueError) as err:
+        raise ConfigError(f"{_location(where, path)}: {str(err).splitlines()[0]}") from None
+
+
+@functools.cache
 def _field_paths(cls, prefix: tuple = ()) -> dict[str, list[tuple]]:
-    """Every field name (and dotted path) of ``cls`` and its nested dataclasses -> the paths
-    that reach it."""
+    """Every setting name (and dotted path) of dataclass ``cls`` and the dataclasses its fields
+    hold -> the paths that reach it."""
     out: dict[str, list[tuple]] = {}
 
     def add(key, path):
         if path not in out.setdefault(key, []):
             out[key].append(path)
 
-    defaults = cls()
-    for f in dataclasses.fields(cls):
-        path = (*prefix, f.name)
-        add(f.name, path)
+    hints = _hints(cls)
+    for name in _settable(cls):
+        path = (*prefix, name)
+        add(name, path)
         add(".".join(path), path)
-        current = getattr(defaults, f.name)
-        if dataclasses.is_dataclass(current):
-            for name, paths in _field_paths(type(current), path).items():
+        sub = _dataclass_in(hints.get(name, Any))
+        if sub is not None:
+            for key, paths in _field_paths(sub, path).items():
                 for p in paths:
-                    add(name, p)
+                    add(key, p)
     return out
 
 
-def _replace_tree(obj, tree: dict):
-    """``dataclasses.replace`` level by level, all changes of one level at once (so fields
-    validated together, like a window and its overlap, may change together)."""
-    changes = {}
-    for name, sub in tree.items():
-        changes[name] = _replace_tree(getattr(obj, name), sub) if isinstance(sub, dict) \
-            else sub.value
-    return dataclasses.replace(obj, **changes)
+def _resolved(paths: dict, name: str) -> list[tuple]:
+    """The paths a setting ``name`` refers to: all that reach it, or the shallowest one where
+    only one is shallowest (a config's own field before the fields of the configs it holds)."""
+    found = paths.get(name, [])
+    shallowest = [p for p in found if len(p) == min(map(len, found))] if found else []
+    return shallowest if len(shallowest) == 1 else found
 
 
-@dataclasses.dataclass(frozen=True)
-class _Leaf:
-    value: object
+def _hint_at(cls, path) -> object:
+    hint = cls
+    for part in path:
+        sub = _dataclass_in(hint)
+        if sub is None or part not in _settable(sub):
+            return Any
+        hint = _hints(sub).get(part, Any)
+    return hint
 
 
-def override(cfg, **changes):
-    """A copy of dataclass ``cfg`` with fields set by name, at any depth.
+def override(cfg, where: str = "", /, **changes):
+    """A copy of config object ``cfg`` with settings changed by name, checked as a TOML table
+    with those settings would be (same rules, same messages).
 
-    A name may be a field's own name when it is unique in the tree (``lam``), or its dotted
-    path (``problem.margins.eps_sat``), e.g. ``override(OCPConfig(), lam=0.1, P_min=None)``.
-    Unknown or ambiguous names are a :class:`ConfigError`.
+    A name is a field's own name when it is unique in the tree (``lam``; a field of ``cfg``
+    itself before the fields of the configs it holds) or its dotted path
+    (``problem.margins.eps_sat``); a nested config takes a dict of its settings or an object
+    of its class, e.g. ``override(OCPConfig(), lam=0.1, P_min=None, solver={"max_iter": 50})``.
+    ``where`` starts every message (e.g. ``"[ocp] "``; the class name when empty).
     """
-    paths = _field_paths(type(cfg))
+    if not dataclasses.is_dataclass(cfg) or isinstance(cfg, type):
+        raise ConfigError(f"expected a config object (a dataclass instance), got {_shown(cfg)}")
+    cls = type(cfg)
+    where = where or f"{cls.__name__}."
+    paths = _field_paths(cls)
     tree: dict = {}
     for name, value in changes.items():
-        found = paths.get(name, [])
-        if not found:
-            raise ConfigError(f"{type(cfg).__name__}: no setting named {name!r}")
+        found = _resolved(paths, name)
         if len(found) > 1:
             options = ", ".join(".".join(p) for p in found)
-            raise ConfigError(f"{type(cfg).__name__}: {name!r} is ambiguous ({options})")
+            raise ConfigError(f"{_location(where, ())}: {name!r} is ambiguous ({options})")
+        path = found[0] if found else tuple(name.split("."))
         node = tree
-        for part in found[0][:-1]:
-            node = node.setdefault(part, {})
-        node[found[0][-1]] = _Leaf(value)
-    try:
-        return _replace_tree(cfg, tree)
-    except (TypeError, ValueError) as err:
-        raise ConfigError(f"{type(cfg).__name__}: {err}") from None
+        for part in path[:-1]:
+            if not isinstance(node.get(part), dict):
+                node[part] = {}
+            node = node[part]
+        hint = _hint_at(cls, path)
+        value = _prepare(hint, value)
+        if isinstance(value, dict) and isinstance(node.get(path[-1]), dict) \
+                and _dataclass_in(hint) is not None:
+            _merge(node[path[-1]], value)
+        else:
+            node[path[-1]] = value
+    return from_mapping(cls, tree, where, base=cfg)
 
 
-def table_with(cls, table: dict, **named) -> dict:
-    """A copy of the TOML-style ``table`` for dataclass ``cls`` with settings put at the path
-    their name resolves to (as in :func:`override`), e.g. ``verbose`` -> ``solver.verbose``."""
-    import copy
-
-    out = copy.deepcopy(dict(table))
-    paths = _field_paths(cls)
-    for name, value in named.items():
-        found = paths.get(name, [])
-        if len(found) != 1:
-            raise ConfigError(f"{cls.__name__}: no unique setting named {name!r}")
-        node = out
-        for part in found[0][:-1]:
-            node = node.setdefault(part, {})
-        node[found[0][-1]] = value
-    return out
+def _merge(into: dict, more: dict) -> None:
+    for key, value in more.items():
+        if isinstance(value, dict) and isinstance(into.get(key), dict):
+            _merge(into[key], value)
+        else:
+            into[key] = value
 
 
 def has_setting(cls, name: str) -> bool:
     """Whether dataclass ``cls`` (at any depth) has exactly one setting called ``name``."""
-    return len(_field_paths(cls).get(name, [])) == 1
+    return len(_resolved(_field_paths(cls), name)) == 1

@@ -103,7 +103,7 @@ def test_bad_config_is_a_clear_error(tmp_path, sim_dir, capsys):
     cfg.write_text("[algebraic.preprocess]\nsavgol_windw_s = 8.0\n")
     assert main(["solve", str(sim_dir), "--out", str(tmp_path / "o"), "--config",
                  str(cfg)]) == 1
-    assert "unknown key(s) savgol_windw_s" in capsys.readouterr().err
+    assert "no setting named 'savgol_windw_s'" in capsys.readouterr().err
 
 
 def test_every_command_has_help():

@@ -81,7 +81,7 @@ def test_override_rejects_unknown_ambiguous_and_invalid():
         override(OCPConfig(), lamda=0.1)
     with pytest.raises(ConfigError, match="scheme must be one of"):
         override(OCPConfig(), scheme="euler")
-    with pytest.raises(ConfigError, match="lam must be >= 0"):
+    with pytest.raises(ConfigError, match="lam: -1.0 is negative"):
         override(OCPConfig(), lam=-1.0)
 
 

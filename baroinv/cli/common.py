@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from dataclasses import asdict
 from pathlib import Path
 
 from baroinv.baroreflex.config import (
@@ -11,6 +10,7 @@ from baroinv.baroreflex.config import (
     check_sections,
     from_mapping,
     load_toml,
+    override,
 )
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.model.parameters import Parameters
@@ -67,15 +67,36 @@ def load_config(path: str | None) -> dict:
     return config
 
 
+def section_config(config: dict, section: str, cls, *, base=None,
+                   params: Parameters | None = None, **flags):
+    """The one way a command turns its TOML and flags into a config that is not a method's
+    (:func:`method_config` is for those): table ``[section]`` of ``config`` (from
+    :func:`load_config`) over ``base`` (``cls()`` when None), then ``flags`` set by name
+    (:func:`baroinv.baroreflex.config.override`), every value checked the same way; with
+    ``params``, also refused when A_stab is empty."""
+    where = f"[{section}] "
+    cfg = from_mapping(cls, config.get(section, {}), where, base=base)
+    if flags:
+        cfg = override(cfg, where, **flags)
+    if params is not None:
+        check_margins(cfg, params, where)
+    return cfg
+
+
 def params_from(config: dict) -> Parameters:
-    return from_mapping(Parameters, config.get("params", {}), "[params] ")
+    return section_config(config, "params", Parameters)
 
 
-def method_config(method: str, config: dict, params: Parameters | None = None):
-    """The method's typed config; with ``params``, also refused when A_stab is empty."""
-    m = methods.get(method)
-    cls, section = m.config_class, m.section
-    cfg = from_mapping(cls, config.get(section, {}), f"[{section}] ")
+def method_config(method: str, config: dict, params: Parameters | None = None, *,
+                  files: dict | None = None, band: float | None = None, **flags):
+    """The method's typed config: its TOML table, the files of its ``file_options``
+    (``files``: option -> path), the band level and ``flags`` by name, built as
+    ``baroinv.estimate`` builds it (:func:`baroinv.baroreflex.run.pipeline.build_config`);
+    with ``params``, also refused when A_stab is empty."""
+    from baroinv.baroreflex.run.pipeline import build_config
+
+    section = methods.get(method).section
+    cfg = build_config(method, config.get(section, {}), files=files, band=band, **flags)
     if params is not None:
         check_margins(cfg, params, f"[{section}] ")
     return cfg
@@ -121,8 +142,3 @@ def parent_parsers() -> dict[str, argparse.ArgumentParser]:
     figures.add_argument("--format", choices=FORMATS, default=None,
                          help="figure format (default png)")
     return {"progress": progress, "jobs": jobs, "figures": figures}
-
-
-def plain_data(cfg) -> dict:
-    """A config dataclass as nested plain data (for from_mapping)."""
-    return asdict(cfg)

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
-from baroinv.baroreflex.config import from_mapping, has_setting, table_with
+from baroinv.baroreflex.config import has_setting
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.run.batch import default_jobs, run_batch
@@ -22,35 +23,44 @@ from baroinv.cli.common import (
     params_from,
 )
 
+#: the config class of the methods whose checkpoint is checked before the batch
+PIISNE_CONFIG = "baroinv.neural.solve:PIISNESolveConfig"
+
+
+def file_options() -> dict[str, list[str]]:
+    """``--<option> FILE`` of every registered method's ``file_options`` -> the methods that
+    read it."""
+    out: dict[str, list[str]] = {}
+    for m in methods.all_methods():
+        for option, _ in m.file_options:
+            out.setdefault(option, []).append(m.name)
+    return out
+
 
 def cmd_solve(args) -> int:
-
     config = load_config(args.config)
     params = params_from(config)
-    section = methods.get(args.method).section
-    method_table = dict(config.get(section, {}))
-    if args.weights:
-        if args.method != "piisne":
-            raise CLIError("--weights is for --method piisne")
-        method_table["weights"] = str(Path(args.weights).resolve())
-    if args.gains:
-        if args.method != "smo":
-            raise CLIError("--gains is for --method smo")
-        method_table["gains_file"] = str(Path(args.gains).resolve())
-    if args.method == "piisne":
-        _check_piisne_weights(method_table, params, calibrated=args.calibrate != "none"
-                              or bool(args.bp_calibration))
+    m = methods.get(args.method)
+    files = {}
+    for option, readers in file_options().items():
+        path = getattr(args, option, None)
+        if path and args.method not in readers:
+            raise CLIError(f"--{option} is for --method {' or '.join(readers)}")
+        if path:
+            files[option] = str(Path(path).resolve())
+    flags = {}
     if args.verbose:
-        cls = methods.get(args.method).config_class
-        if not has_setting(cls, "verbose"):
+        if not has_setting(m.config_class, "verbose"):
             raise CLIError(f"--verbose: method {args.method} has no solver log")
-        method_table = table_with(cls, method_table, verbose=True)
-    if args.band is not None:
-        cls = methods.get(args.method).config_class
-        if not has_setting(cls, "level"):
-            raise CLIError(f"--band: method {args.method} computes no credible band")
-        method_table = table_with(cls, method_table, level=band_level(args.band))
-    method_config(args.method, {section: method_table}, params)  # before any work starts
+        flags["verbose"] = True
+    if args.band is not None and not has_setting(m.config_class, "level"):
+        raise CLIError(f"--band: method {args.method} computes no credible band")
+    band = None if args.band is None else band_level(args.band)
+    cfg = method_config(args.method, config, params, files=files, band=band, **flags)
+    if m.config_target == PIISNE_CONFIG:
+        _check_piisne_weights(cfg, params, calibrated=args.calibrate != "none"
+                              or bool(args.bp_calibration))
+    method_table = asdict(cfg)  # plain data for the workers, checked again there
     paths = collect_inputs(args.inputs)
     calibration = None
     if args.calibrate != "none" or args.bp_calibration:
@@ -71,13 +81,12 @@ def cmd_solve(args) -> int:
     return EXIT_FAILED if summary.failures else EXIT_OK
 
 
-def _check_piisne_weights(method_table: dict, params: Parameters, calibrated: bool) -> None:
+def _check_piisne_weights(cfg, params: Parameters, calibrated: bool) -> None:
     """Load the checkpoint once (the shipped amortized one without --weights) and refuse,
     before the batch, [params] outside an amortized network's training prior."""
     from baroinv.neural.checkpoint import CheckpointError
-    from baroinv.neural.solve import PIISNESolveConfig, check_weights, load_cached, weights_path
+    from baroinv.neural.solve import check_weights, load_cached, weights_path
 
-    cfg = from_mapping(PIISNESolveConfig, method_table, "[piisne] ")
     try:
         kind = check_weights(cfg)
     except CheckpointError as err:
@@ -108,10 +117,11 @@ def add_solve(sub, shared) -> None:
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
     p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")
     add_band_option(p)
-    p.add_argument("--weights", metavar="MODEL.pt",
-                   help="PIISNE checkpoint, faithful or amortized (piisne; default: the "
-                        "amortized network shipped with baroinv)")
-    p.add_argument("--gains", metavar="GAINS.json", help="SMO gains (smo; smo-calibrate)")
+    fields = {o: f for m in methods.all_methods() for o, f in m.file_options}
+    for option, readers in file_options().items():  # from the methods' registry records
+        p.add_argument(f"--{option}", metavar="FILE",
+                       help=f"sets {fields[option]} of --method {' or '.join(readers)} "
+                       f"([<method>] {fields[option]} in --config)")
     p.add_argument("--calibrate", choices=["none", "rest", "bp"], default="none",
                    help="per-recording H0/DeltaV: 'bp' from the measured P of the first "
                    "--calibration-window seconds, 'rest' from the resting heart rate")

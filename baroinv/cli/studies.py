@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from baroinv.baroreflex.config import from_mapping
 from baroinv.baroreflex.data.recording import read_recording_csv
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.run.batch import default_jobs
@@ -19,13 +18,13 @@ from baroinv.cli.common import (
     add_band_option,
     add_inputs,
     band_level,
-    check_margins,
     collect_inputs,
     load_config,
     method_config,
     params_from,
-    plain_data,
+    section_config,
 )
+from baroinv.cli.training import TRANSFER_VIRTUAL_POINTS
 
 
 def check_weights(path) -> None:
@@ -115,12 +114,10 @@ def cmd_cross_eval(args) -> int:
 
     config = load_config(args.config)
     params = params_from(config)
-    cfg = from_mapping(PIISNEConfig, dict(config.get("piisne_train", {})), "[piisne_train] ")
-    if args.ablate_li:
-        cfg = from_mapping(PIISNEConfig, {**plain_data(cfg), "use_li_loss": False})
+    flags = {"use_li_loss": False} if args.ablate_li else {}
     if args.transfer:
-        cfg = from_mapping(PIISNEConfig, {**plain_data(cfg), "virtual_points": 2000})
-    check_margins(cfg, params, "[piisne_train] ")
+        flags["virtual_points"] = TRANSFER_VIRTUAL_POINTS
+    cfg = section_config(config, "piisne_train", PIISNEConfig, params=params, **flags)
     recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
     if len(recordings) < 2:
         raise CLIError("cross-eval needs at least two recordings")
@@ -156,15 +153,11 @@ def cmd_stability(args) -> int:
     import time
 
     from baroinv.baroreflex.data.atomic import write_text_atomic
-    from baroinv.baroreflex.model.stability import Bounds
     from baroinv.comparisons.studies.stability_study import StudyConfig, run, summary_text
 
     config = load_config(args.config)
     params = params_from(config)
-    table = dict(config.get("stability", {}))
-    bounds = from_mapping(Bounds, table.pop("bounds", {}), "[stability.bounds] ")
-    study = from_mapping(StudyConfig, table, "[stability] ")
-    study = StudyConfig(**{**study.__dict__, "bounds": bounds})
+    study = section_config(config, "stability", StudyConfig)
     start = time.perf_counter()
     summary = run(args.out, study, params, progress=lambda m: print(f"  {m}", flush=True),
                   derive=args.derive_bounds)

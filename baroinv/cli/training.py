@@ -3,18 +3,19 @@
 
 from __future__ import annotations
 
-from baroinv.baroreflex.config import from_mapping
 from baroinv.baroreflex.data.recording import read_recording_csv
 from baroinv.cli.common import (
     EXIT_OK,
     CLIError,
     add_inputs,
-    check_margins,
     collect_inputs,
     load_config,
     params_from,
-    plain_data,
+    section_config,
 )
+
+#: quasi-static virtual points of ``--transfer`` (train, cross-eval)
+TRANSFER_VIRTUAL_POINTS = 2000
 
 
 def cmd_smo_calibrate(args) -> int:
@@ -37,19 +38,13 @@ def cmd_train(args) -> int:
 
     config = load_config(args.config)
     params = params_from(config)
-    table = dict(config.get("piisne_train", {}))
-    if args.recipe == "paper":
-        base = PIISNEConfig.paper()
-        cfg = from_mapping(PIISNEConfig, {**plain_data(base), **table}, "[piisne_train] ")
-    else:
-        cfg = from_mapping(PIISNEConfig, table, "[piisne_train] ")
-    if args.seed is not None:
-        cfg = from_mapping(PIISNEConfig, {**plain_data(cfg), "seed": args.seed})
+    flags = {} if args.seed is None else {"seed": args.seed}
     if args.no_li:
-        cfg = from_mapping(PIISNEConfig, {**plain_data(cfg), "use_li_loss": False})
+        flags["use_li_loss"] = False
     if args.transfer:
-        cfg = from_mapping(PIISNEConfig, {**plain_data(cfg), "virtual_points": 2000})
-    check_margins(cfg, params, "[piisne_train] ")
+        flags["virtual_points"] = TRANSFER_VIRTUAL_POINTS
+    cfg = section_config(config, "piisne_train", PIISNEConfig, params=params, **flags,
+                         base=PIISNEConfig.paper() if args.recipe == "paper" else None)
     recordings = [read_recording_csv(p) for p in collect_inputs(args.inputs)]
     model = PIISNE(cfg, params)
     try:
@@ -73,17 +68,13 @@ def cmd_train(args) -> int:
 
 
 def cmd_train_amortized(args) -> int:
-    from dataclasses import replace
-
     from baroinv.neural.amortized import AmortizedPIISNE
     from baroinv.neural.windowed_train import AmortizedConfig, train_amortized
 
     config = load_config(args.config)
-    cfg = from_mapping(AmortizedConfig, dict(config.get("amortized_train", {})),
-                       "[amortized_train] ")
-    changes = {"seed": args.seed} if args.device is None else \
+    flags = {"seed": args.seed} if args.device is None else \
         {"seed": args.seed, "device": args.device}
-    cfg = replace(cfg, **changes)
+    cfg = section_config(config, "amortized_train", AmortizedConfig, **flags)
     try:
         net, info = train_amortized(cfg, progress=not args.no_progress)
     except ValueError as err:
