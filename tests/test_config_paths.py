@@ -3,7 +3,7 @@ from a TOML table (load_toml + from_mapping), from ``--config FILE`` on the comm
 from ``baroinv.estimate(rec, method, **overrides)`` (baroinv.baroreflex.config.override)."""
 
 from dataclasses import asdict, dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
 import pytest
@@ -11,6 +11,7 @@ from baroinv.baroreflex.config import ConfigError, from_mapping, load_toml, over
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.inverse_ocp.problem import OCPConfig, SolverOptions
+from pydantic import Field
 
 import baroinv
 from baroinv.cli import main
@@ -154,6 +155,7 @@ def test_every_default_config_passes_its_own_schema(method):
 class _Choice:
     mode: Literal["fast", "exact"] = "fast"
     counts: tuple[int, ...] = field(default=(1, 2))
+    offset: Annotated[float, Field(ge=-1.0, le=1.0)] = 0.0  # its own range, negatives in it
 
 
 def test_a_literal_field_takes_only_its_choices(tmp_path):
@@ -203,3 +205,12 @@ def test_a_name_means_the_shallowest_setting_and_a_tie_is_ambiguous():
     with pytest.raises(ConfigError, match=r"'eps_sat' is ambiguous \(a.margins.eps_sat, "):
         override(_Twins(), eps_sat=0.02)
     assert override(_Twins(), **{"b.margins.eps_sat": 0.02}).b.margins.eps_sat == 0.02
+
+
+def test_a_field_with_its_own_range_is_checked_against_it():
+    assert override(_Choice(), offset=-0.5).offset == -0.5
+    with pytest.raises(ConfigError) as too_big:
+        override(_Choice(), "[choice] ", offset=2.0)
+    assert str(too_big.value) == "[choice] offset: 2.0 must be <= 1.0"
+    with pytest.raises(ConfigError, match="counts\\[0\\]: -1 is negative"):
+        from_mapping(_Choice, {"counts": [-1]})
