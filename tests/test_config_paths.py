@@ -2,6 +2,7 @@
 from a TOML table (load_toml + from_mapping), from ``--config FILE`` on the command line and
 from ``baroinv.estimate(rec, method, **overrides)`` (baroinv.baroreflex.config.override)."""
 
+import json
 from dataclasses import asdict, dataclass, field
 from typing import Annotated, Literal
 
@@ -214,3 +215,42 @@ def test_a_field_with_its_own_range_is_checked_against_it():
     assert str(too_big.value) == "[choice] offset: 2.0 must be <= 1.0"
     with pytest.raises(ConfigError, match="counts\\[0\\]: -1 is negative"):
         from_mapping(_Choice, {"counts": [-1]})
+
+
+@pytest.mark.parametrize("argv, expected", [
+    (["--method", "algebraic", "--gains", "g.json"], "--gains is for --method smo"),
+    (["--method", "smo", "--weights", "w.pt"], "--weights is for --method piisne or "
+     "piisne_amortized"),
+    (["--method", "algebraic", "--verbose"], "--verbose: method algebraic has no solver log"),
+    (["--method", "static", "--band", "0.8"], "--band: method static computes no credible band"),
+])
+def test_solve_flags_are_checked_against_the_method(tmp_path, capsys, recording, argv, expected):
+    csv, _ = recording
+    (tmp_path / "g.json").write_text("{}")
+    (tmp_path / "w.pt").write_text("")
+    argv = [str(tmp_path / a) if a.endswith((".json", ".pt")) else a for a in argv]
+    assert main(["solve", str(csv), *argv, "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"baroinv: error: {expected}"], err
+
+
+def test_a_flag_goes_through_the_same_schema_as_the_file(tmp_path, capsys, recording):
+    csv, _ = recording
+    cfg_file = tmp_path / "c.toml"
+    cfg_file.write_text("[piisne_train]\nseed = -1\n")
+    out = str(tmp_path / "m.pt")
+    assert main(["train", str(csv), "--out", out, "--config", str(cfg_file)]) == 1
+    from_file = capsys.readouterr().err.strip()
+    assert main(["train", str(csv), "--out", out, "--seed", "-1"]) == 1
+    assert capsys.readouterr().err.strip() == from_file == \
+        "baroinv: error: [piisne_train] seed: -1 is negative (a time, rate, count, size or " \
+        "weight must be >= 0)"
+
+
+def test_band_and_file_flags_reach_the_config_the_workers_get(tmp_path, recording):
+    csv, _ = recording
+    out = tmp_path / "out"
+    assert main(["solve", str(csv), "--method", "algebraic", "--band", "0.8", "--out", str(out),
+                 "--no-progress"]) == 0
+    written = json.loads((out / "r.json").read_text())
+    assert written["config"]["band"]["level"] == 0.8
