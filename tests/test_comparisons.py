@@ -2,15 +2,15 @@ import json
 
 import numpy as np
 import pytest
-from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 from baroinv.baroreflex.estimators import smo
 from baroinv.comparisons.studies.benchmark import compare
 
 
 @pytest.fixture(scope="module")
-def recs():
-    return list(generate(3, seed=71, config=SyntheticConfig(duration_s=200, fs_hz=5,
-                                                            noise_bpm=1.0)))
+def recs(bank):
+    # two recordings of 120 s: compare's files, the SMO calibration and the resume need no
+    # more (the SMO search and the figures cost in proportion to the recordings' length)
+    return bank.generated(2, seed=71, duration_s=120, fs_hz=5, noise_bpm=1.0)
 
 
 def test_observer_with_zero_injection_is_the_model(params):
@@ -56,9 +56,9 @@ def test_compare_writes_every_file(recs, tmp_path):
     bands = report.split("## Credible bands")[1]  # both conformal bands are tabulated
     assert "| algebraic |" in bands and "| piisne_amortized |" in bands
     assert "| smo |" not in bands
-    assert res["aggregate"]["algebraic"]["n"] == 3
+    assert res["aggregate"]["algebraic"]["n"] == len(recs)
     again = compare(recs, tmp_path, methods=("algebraic",), jobs=1, progress=False)
-    assert again["aggregate"]["algebraic"]["n"] == 3  # resumed from the cached estimates
+    assert again["aggregate"]["algebraic"]["n"] == len(recs)  # resumed from the cached estimates
 
 
 def test_ablation_variant_trains_without_the_li_loss(recs, params):
