@@ -66,22 +66,16 @@ def test_ukf_uses_the_shrunk_likelihood_on_beat_held_heart_rate():
     assert est.extra["q_Psp"] == pytest.approx(0.5 * est.extra["q_Psp_max_likelihood"])
 
 
-@pytest.mark.parametrize("q_true", [0.5, 4.0])
-def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params, q_true):
+def test_ukf_cross_validation_finds_the_intensity_of_a_true_random_walk(params):
     """Where P_sp is the filter's own random walk (intensity q_true [mmHg^2/s]) and the
-    noise white, the cross-validated q is q_true to within a factor 2 (300 s at 5 Hz)."""
-    from baroinv.baroreflex.estimators.ukf import UKFConfig
-    from baroinv.baroreflex.estimators.ukf import estimate as ukf
-    from baroinv.baroreflex.model.simulate import simulate
+    noise white, the cross-validated q is q_true to within a factor 2 (300 s at 5 Hz).
 
-    rng = np.random.default_rng([1, int(10 * q_true)])
-    t = np.arange(0.0, 300.0 + 1e-9, 0.01)
-    Psp = 95.0 + np.cumsum(rng.normal(0.0, np.sqrt(q_true * 0.01), t.size))
-    traj = simulate(t, Psp, params, keep_every=20)
-    H = 60.0 * traj.H + rng.normal(0.0, 1.0, traj.t.size)
-    est = ukf(Recording(traj.t, H, traj.P, traj.Psp), params,
-              config=UKFConfig(q_rule="cross_validation"))
-    assert q_true / 2 < est.extra["q_Psp"] < 2 * q_true
+    One run of the sweep ``python -m baroinv.comparisons.bench.ukf_random_walk`` (q_true
+    0.25-8, three seeds); the same recording as the sweep's (q_true 0.5, seed 1)."""
+    from baroinv.comparisons.bench.ukf_random_walk import chosen_q, random_walk_recording
+
+    q_true = 0.5
+    assert q_true / 2 < chosen_q(random_walk_recording(q_true, 1), params) < 2 * q_true
 
 
 def test_ukf_falls_back_to_the_likelihood_where_too_few_samples_can_be_held_out(params):
