@@ -190,6 +190,12 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
         calibration_window_s=cal.window_s if cal is not None and cal.mode != "none" else None,
         stacklevel=2)
     if isinstance(method, str):
+        from baroinv.baroreflex.estimators import registry
+
+        expected = registry.get(method).config_class
+        if config is not None and not isinstance(config, expected):
+            raise TypeError(f"config: method {method!r} needs its {expected.__name__}, not a "
+                            f"{type(config).__name__}")
         cfg = override(config, **config_overrides) if config is not None else \
             build_config(method, **config_overrides)
     else:

@@ -254,3 +254,13 @@ def test_band_and_file_flags_reach_the_config_the_workers_get(tmp_path, recordin
                  "--no-progress"]) == 0
     written = json.loads((out / "r.json").read_text())
     assert written["config"]["band"]["level"] == 0.8
+
+
+def test_a_config_object_of_another_method_is_refused_by_estimate():
+    import baroinv
+    from baroinv.baroreflex.estimators.static import StaticConfig
+
+    rec = baroinv.simulate(1, seed=4, duration_s=60)[0]
+    with pytest.raises(TypeError, match="config: method 'algebraic' needs its AlgebraicConfig, "
+                                        "not a StaticConfig"):
+        baroinv.estimate(rec, "algebraic", config=StaticConfig())

@@ -44,7 +44,7 @@ def build_config(method: str, table: dict | None = None, *, files: dict | None =
     if band is not None and has_setting(m.config_class, "level"):
         named["level"] = band
     named |= overrides
-    return override(cfg, **named) if named else cfg
+    return override(cfg, f"[{m.section}] ", **named) if named else cfg
 
 
 def reuse_key(method: str, config, params: dict, input_sha256: str,

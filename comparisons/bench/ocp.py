@@ -103,7 +103,7 @@ def corruption(n):
                                                            ectopic_rate=0.02)))
     # without the despike the misfit check (rightly) refuses these; switch it off to see
     # what the loss alone does with the spikes
-    raw = override(OCPConfig(), despike=False, misfit_sigmas=float("inf"))
+    raw = override(OCPConfig(), despike=False, misfit_sigmas=1e9)  # settings are finite
     _row("(b) no despike, LSQ*", [ocp(r, config=raw) for r in recs])
     _row("(b) no despike, Huber*", [ocp(r, config=override(raw, loss="huber")) for r in recs])
     print("  * misfit check off; with it on, both refuse every recording (spikes of 15-30 bpm "

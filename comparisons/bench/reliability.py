@@ -436,7 +436,7 @@ def config_schema(t: Tally, w: Path, rec: Path):
              "nan": ("[algebraic.margins]\neps_sat = nan\n", "eps_sat"),
              "negwin": ("[algebraic.preprocess]\nhampel_window_s = -4.0\n", "hampel_window_s"),
              "astab": ("[algebraic.margins]\neps_deg = 10.0\n", "A_stab empty"),
-             "ocpastab": ("[ocp.margins]\neps_deg = 10.0\n", "A_stab empty")}
+             "ocpastab": ("[ocp.problem.margins]\neps_deg = 10.0\n", "A_stab empty")}
     for name, (text, expect) in cases.items():
         path = w / f"schema_{name}.toml"
         path.write_text(text)
