@@ -257,8 +257,9 @@ def test_band_and_file_flags_reach_the_config_the_workers_get(tmp_path, recordin
 
 
 def test_a_config_object_of_another_method_is_refused_by_estimate():
-    import baroinv
     from baroinv.baroreflex.estimators.static import StaticConfig
+
+    import baroinv
 
     rec = baroinv.simulate(1, seed=4, duration_s=60)[0]
     with pytest.raises(TypeError, match="config: method 'algebraic' needs its AlgebraicConfig, "
