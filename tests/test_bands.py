@@ -211,7 +211,7 @@ def test_compare_tabulates_band_coverage_and_width(slow_estimates, tmp_path):
     from baroinv.comparisons.studies.benchmark import compare
 
     recs, _ = slow_estimates
-    res = compare(recs[:1], tmp_path, methods=("ocp",), jobs=1, progress=False,
+    res = compare(recs[:1], tmp_path, methods=("ocp",), jobs=0, progress=False,
                   oracle=False, band=0.8)
     row = next(r for r in res["rows"] if r["method"] == "ocp")
     assert row["band_level"] == 0.8 and 0.0 <= row["band_Psp_coverage"] <= 1.0

@@ -45,7 +45,8 @@ def test_observer_tracks_heart_rate_and_gains_file_round_trips(recs, tmp_path):
 
 @pytest.mark.slow
 def test_compare_writes_every_file(recs, tmp_path):
-    res = compare(recs, tmp_path, methods=("algebraic", "smo", "piisne_amortized"), jobs=1,
+    # jobs=0: in this process (worker processes are tests/test_batch_*.py's subject)
+    res = compare(recs, tmp_path, methods=("algebraic", "smo", "piisne_amortized"), jobs=0,
                   progress=False)
     for name in ("metrics.csv", "metrics.json", "report.md", "errors_nrmse.png",
                  "accuracy_vs_compute.png", "smo_gains.json"):
@@ -57,7 +58,7 @@ def test_compare_writes_every_file(recs, tmp_path):
     assert "| algebraic |" in bands and "| piisne_amortized |" in bands
     assert "| smo |" not in bands
     assert res["aggregate"]["algebraic"]["n"] == len(recs)
-    again = compare(recs, tmp_path, methods=("algebraic",), jobs=1, progress=False)
+    again = compare(recs, tmp_path, methods=("algebraic",), jobs=0, progress=False)
     assert again["aggregate"]["algebraic"]["n"] == len(recs)  # resumed from the cached estimates
 
 
@@ -103,7 +104,7 @@ def test_compare_trajectory_figure_marks_the_events(recs, tmp_path, monkeypatch)
 
     monkeypatch.setattr(compare_figures, "plot_reconstruction", spy)
     rec = replace(recs[0], metadata={**recs[0].metadata, "events": [(60.0, "Valsalva")]})
-    compare([rec], tmp_path, methods=("algebraic",), jobs=1, progress=False)
+    compare([rec], tmp_path, methods=("algebraic",), jobs=0, progress=False)
     assert seen == [[(60.0, "Valsalva")]]
     assert (tmp_path / f"trajectories_{rec.name}.png").exists()
 

@@ -13,7 +13,7 @@ def test_cross_eval_puts_reference_methods_beside_the_models(tmp_path):
     recs = list(generate(2, seed=61, config=SyntheticConfig(duration_s=120, fs_hz=5,
                                                             noise_bpm=1.0)))
     cfg = PIISNEConfig(train_samples=400, lbfgs_iterations=20, batch_size=200)
-    res = cross_eval(recs, cfg, Parameters(), tmp_path, jobs=1, progress=False)
+    res = cross_eval(recs, cfg, Parameters(), tmp_path, jobs=0, progress=False)  # in process
     assert res["columns"][len(res["sources"]):] == ["piisne_amortized", "static"]
     M = res["matrices"][("smape", "Psp")]
     assert M.shape == (2, len(res["columns"]))

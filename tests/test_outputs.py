@@ -136,7 +136,7 @@ def test_a_result_is_reused_only_for_the_same_method_config_params_and_input(tmp
     _recording(src / "a.csv")
 
     def solve(*extra):
-        code = main(["solve", str(src), "--out", str(out), "--jobs", "1", "--no-progress",
+        code = main(["solve", str(src), "--out", str(out), "--jobs", "0", "--no-progress",
                      *extra])
         return code, capsys.readouterr().out
 

@@ -12,7 +12,7 @@ def test_compare_on_a_scenario_folder_reports_defaults_oracles_and_true_params(t
                      "120", "--out", str(sim / name), "--no-progress"]) == 0
     out = tmp_path / "cmp"
     rc = main(["compare", str(sim / "slow"), str(sim / "mismatch"), "--out", str(out),
-               "--methods", "static,algebraic", "--jobs", "1", "--no-progress"])
+               "--methods", "static,algebraic", "--jobs", "0", "--no-progress"])
     assert rc == 0
     report = (out / "report.md").read_text()
     assert "## Per scenario" in report
