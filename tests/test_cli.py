@@ -48,10 +48,10 @@ def test_solve_folder_carries_on_past_a_bad_recording(sim_dir, tmp_path, capsys)
     csv_header = next(out.glob("sim_*.csv")).read_text().splitlines()[0]
     assert csv_header == "t,H,P,Psp,s,Y,D,flags,P_lo,P_hi,Psp_lo,Psp_hi"
     # resume: finished results are skipped, --force redoes them
-    (inputs / "broken.csv").unlink()
-    assert main(["solve", str(inputs), "--out", str(out), "--no-progress"]) == 0
+    (inputs / "broken.csv").unlink()  # the workers were the first run's; these two need none
+    assert main(["solve", str(inputs), "--out", str(out), "--jobs", "0", "--no-progress"]) == 0
     assert "0 done, 3 skipped" in capsys.readouterr().out
-    assert main(["solve", str(inputs), "--out", str(out), "--force", "--jobs", "1",
+    assert main(["solve", str(inputs), "--out", str(out), "--force", "--jobs", "0",
                  "--no-progress"]) == 0
     assert "3 done, 0 skipped" in capsys.readouterr().out
 
