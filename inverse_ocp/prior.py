@@ -21,6 +21,7 @@ chosen: docs/measurements.md ("inverse_ocp/prior.py").
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal, get_args
 
 import numpy as np
 from baroinv.baroreflex.estimators.noise import held_over_beats, residual_lag1
@@ -32,7 +33,8 @@ from baroinv.baroreflex.estimators.wiener import (
 )
 from baroinv.baroreflex.model.parameters import Parameters
 
-KINDS = ("auto", "wiener", "none")
+Kind = Literal["auto", "wiener", "none"]
+KINDS = get_args(Kind)
 
 
 @dataclass(frozen=True)
@@ -61,7 +63,7 @@ class PriorMean:
             into m costs the OCP more than a bin of signal withheld.
     """
 
-    kind: str = "auto"
+    kind: Kind = "auto"
     cutoff_hz: float = 0.1
     lam_factor: float = 1.5
     smoothing_hz: float = 0.1

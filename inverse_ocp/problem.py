@@ -36,6 +36,7 @@ agree.
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 from baroinv.baroreflex.estimators.adaptive import WindowChoice, lambda_from_window
@@ -43,10 +44,12 @@ from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.inverse_ocp.prior import PriorMean
 
-SCHEMES = ("trapezoidal", "radau")
-REGULARIZERS = ("tv", "tv2", "tv2+tv", "quadratic")
-LOSSES = ("least_squares", "huber")
-LI_CONSTRAINTS = ("bounds", "explicit")
+Scheme = Literal["trapezoidal", "radau"]
+Regularizer = Literal["tv", "tv2", "tv2+tv", "quadratic"]
+Loss = Literal["least_squares", "huber"]
+LIConstraints = Literal["bounds", "explicit"]
+SCHEMES, REGULARIZERS, LOSSES, LI_CONSTRAINTS = (
+    get_args(x) for x in (Scheme, Regularizer, Loss, LIConstraints))
 
 
 @dataclass(frozen=True)
@@ -61,8 +64,8 @@ class OCPProblem:
         M_sdot [s^-1], M_Ydot [s^-3]: optional bounds on |ds/dt|, |dY/dt|.
     """
 
-    regularizer: str = "tv2+tv"
-    loss: str = "least_squares"
+    regularizer: Regularizer = "tv2+tv"
+    loss: Loss = "least_squares"
     huber_delta: float = 1.345
     margins: Margins = field(default_factory=Margins)
     P_min: float | None = 60.0
@@ -182,9 +185,9 @@ class TranscriptionConfig:
             faster than rows). "explicit": as nonlinear constraint rows on Y and D.
     """
 
-    scheme: str = "trapezoidal"
+    scheme: Scheme = "trapezoidal"
     degree: int = 1
-    li_constraints: str = "bounds"
+    li_constraints: LIConstraints = "bounds"
 
     def __post_init__(self):
         if self.scheme not in SCHEMES:

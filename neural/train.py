@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import asdict, dataclass, field
+from typing import Literal, get_args
 
 import torch
 from baroinv.baroreflex.data.recording import Recording
@@ -43,7 +44,8 @@ from baroinv.neural import losses as L
 from baroinv.neural.inputs import Inputs, Normalisation, make_inputs, normalisation_from
 from baroinv.neural.network import P_SCALE, PIISNENet, to_physical
 
-RECIPES = ("adam_lbfgs", "paper")
+Recipe = Literal["adam_lbfgs", "paper"]
+RECIPES = get_args(Recipe)
 
 
 class TrainingCollapsed(RuntimeError):
@@ -58,10 +60,10 @@ class TrainingCollapsed(RuntimeError):
 class PIISNEConfig:
     """Settings of the neural estimator (see module docstrings for each piece)."""
 
-    recipe: str = "adam_lbfgs"
+    recipe: Recipe = "adam_lbfgs"
     seed: int = 0
     train_samples: int = 7500
-    time_input: str = "none"
+    time_input: Literal["none", "normalised"] = "none"
     filter_window_s: float = 12.0
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
     margins: Margins = field(default_factory=Margins)
@@ -69,13 +71,13 @@ class PIISNEConfig:
     use_li_loss: bool = True
     virtual_points: int = 0
     lambda_sat: float = 1.0
-    sat_form: str = "two_sided"
+    sat_form: Literal["two_sided", "printed"] = "two_sided"
     lambda_std: float = 0.0
     batch_size: int = 1500
     adam_lr: float = 1e-2
     adam_epochs: int = 1
     lbfgs_iterations: int = 500
-    lbfgs_w_phys: str = "frozen"
+    lbfgs_w_phys: Literal["frozen", "refresh"] = "frozen"
     check_every: int = 25
     paper_lr: float = 0.1
     paper_max_epochs: int = 95

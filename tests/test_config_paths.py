@@ -39,7 +39,7 @@ CASES = [
     ("ocp", "[ocp.problem.margins]\neps_sat = 0.7\n", {"eps_sat": 0.7},
      "problem.margins: need 0 <= eps_sat < 0.5"),
     ("ocp", "[ocp.transcription]\nscheme = \"euler\"\n", {"scheme": "euler"},
-     "transcription: scheme must be one of"),
+     "transcription.scheme: expected one of 'trapezoidal' or 'radau', got a string ('euler')"),
     ("ocp", "[ocp.weighting]\nlamda = 0.1\n", {"weighting.lamda": 0.1},
      "weighting: no setting named 'lamda' (known: "),
     ("ocp", "[ocp]\nlamda = 0.1\n", {"lamda": 0.1}, "did you mean weighting.lam?"),

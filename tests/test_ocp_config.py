@@ -79,7 +79,7 @@ def test_override_by_name_and_by_path():
 def test_override_rejects_unknown_ambiguous_and_invalid():
     with pytest.raises(ConfigError, match="no setting named 'lamda'"):
         override(OCPConfig(), lamda=0.1)
-    with pytest.raises(ConfigError, match="scheme must be one of"):
+    with pytest.raises(ConfigError, match="scheme: expected one of 'trapezoidal' or 'radau'"):
         override(OCPConfig(), scheme="euler")
     with pytest.raises(ConfigError, match="lam: -1.0 is negative"):
         override(OCPConfig(), lam=-1.0)

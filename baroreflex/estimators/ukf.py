@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass, field
+from typing import Literal, get_args
 
 import numpy as np
 from baroinv.baroreflex.data.recording import Recording
@@ -53,7 +54,8 @@ from baroinv.baroreflex.model.simulate import rk4_step
 from baroinv.baroreflex.model.units import bpm_to_hz
 
 METHOD = "ukf"
-Q_RULES = ("auto", "cross_validation", "likelihood")
+QRule = Literal["auto", "cross_validation", "likelihood"]
+Q_RULES = get_args(QRule)
 #: cross-validation needs this many held-out samples; fewer fall back to the likelihood
 MIN_HELD_OUT = 20
 
@@ -86,7 +88,7 @@ class UKFConfig:
     """
 
     q_Psp: float | None = None
-    q_rule: str = "auto"
+    q_rule: QRule = "auto"
     cv_every: int = 5
     q_grid: tuple[float, ...] = (0.25, 1.0, 4.0, 16.0, 64.0)
     ml_step_s: float = 0.4
