@@ -96,6 +96,8 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("baroinv: interrupted; finished results are kept", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:  # --format is this command's: a later call in the same process starts afresh
+        set_default_format(None)
 
 
 def console() -> None:
