@@ -156,3 +156,8 @@ def test_solve_carries_ingest_time_and_draws_events(tmp_path):
     assert diag["time"] == {"start_unix_s": 1.7e9, "t_offset_s": 12.5}
     svg = (out / "r.svg").read_text()
     assert "tilt start" in svg and not (out / "r.png").exists()
+    from baroinv.baroreflex.run.plotting import save_figure, subplots
+
+    fig, _ = subplots()  # --format was that command's: the next figure takes its own suffix
+    save_figure(fig, tmp_path / "next.png")
+    assert (tmp_path / "next.png").exists() and not (tmp_path / "next.svg").exists()
