@@ -158,6 +158,6 @@ def test_solve_carries_ingest_time_and_draws_events(tmp_path):
     assert "tilt start" in svg and not (out / "r.png").exists()
     from baroinv.baroreflex.run.plotting import save_figure, subplots
 
-    fig, _ = subplots()  # --format was that command's: the next figure takes its own suffix
+    fig, _ = subplots(figsize=(2, 2))  # --format was that command's alone
     save_figure(fig, tmp_path / "next.png")
     assert (tmp_path / "next.png").exists() and not (tmp_path / "next.svg").exists()
