@@ -137,7 +137,8 @@ def parent_parsers() -> dict[str, argparse.ArgumentParser]:
     progress.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     jobs = argparse.ArgumentParser(add_help=False)
     jobs.add_argument("--jobs", type=int, default=default_jobs(),
-                      help="parallel worker processes (default: all cores)")
+                      help="parallel worker processes (default: all cores; 0: in this "
+                      "process, one after another)")
     figures = argparse.ArgumentParser(add_help=False)
     figures.add_argument("--format", choices=FORMATS, default=None,
                          help="figure format (default png)")

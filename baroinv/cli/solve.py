@@ -112,7 +112,8 @@ def add_solve(sub, shared) -> None:
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--config", help="TOML file ([params] and a table named after the method)")
     p.add_argument("--jobs", type=int, default=default_jobs(),
-                   help="parallel processes (default: all cores)")
+                   help="parallel processes (default: all cores; 0: in this process, one "
+                   "after another)")
     p.add_argument("--force", action="store_true", help="redo recordings that have results")
     p.add_argument("--plot", action="store_true", help="also write <name>.png")
     p.add_argument("--verbose", action="store_true", help="show the solver's log (ocp)")

@@ -229,7 +229,8 @@ def add_compare(sub, shared) -> None:
     p.add_argument("--gains", metavar="GAINS.json",
                    help="SMO gains (default: calibrate on the inputs)")
     p.add_argument("--config", help="TOML file with [params]")
-    p.add_argument("--jobs", type=int, default=default_jobs(), help="parallel processes")
+    p.add_argument("--jobs", type=int, default=default_jobs(),
+                   help="parallel processes (0: in this process, one after another)")
     p.add_argument("--force", action="store_true", help="recompute cached estimates")
     p.add_argument("--calibrate", action="store_true", help="calibrate H0, DeltaV per "
                    "recording (from measured P where present, else the resting heart rate)")
