@@ -93,3 +93,18 @@ def test_without_a_training_method_every_method_is_scored_on_the_whole_recording
     whole, after = _scores(rec, static), _scores(rec, static, trained_until=rec.t[-1] / 2)
     assert whole["Psp_smape"] == pytest.approx(static.metrics["Psp"]["smape"], rel=1e-6)
     assert after["Psp_smape"] != whole["Psp_smape"]
+
+
+def test_cli_compare_applies_the_method_tables_of_config(paths, tmp_path):
+    from baroinv.cli import main
+
+    rec, root = paths
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[static.preprocess]\nsavgol_window_s = 7.0\n[static.window]\nadaptive = false\n")
+    out = tmp_path / "out"
+    assert main(["compare", str(root / "rec.csv"), "--out", str(out), "--methods", "static",
+                 "--config", str(cfg), "--no-progress", "--no-oracle", "--jobs", "0"]) == 0
+    est = read_estimate(out / "estimates" / "static", "rec")
+    assert est.config["preprocess"]["savgol_window_s"] == 7.0
+    assert main(["compare", str(root / "rec.csv"), "--out", str(tmp_path / "o2"),
+                 "--methods", "statik", "--no-progress"]) == 1

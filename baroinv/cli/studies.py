@@ -28,11 +28,14 @@ from baroinv.cli.training import TRANSFER_VIRTUAL_POINTS
 
 
 def check_weights(path) -> None:
-    """Fail once, clearly, before any work (and any output) when a checkpoint is unusable."""
-    from baroinv.neural.checkpoint import CheckpointError, load_checkpoint
+    """Fail once, clearly, before any work (and any output) when a checkpoint (of either
+    kind, faithful or amortized) is unusable."""
+    from baroinv.neural.checkpoint import CheckpointError
+    from baroinv.neural.solve import PIISNESolveConfig
+    from baroinv.neural.solve import check_weights as check
 
     try:
-        load_checkpoint(path)
+        check(PIISNESolveConfig(weights=str(path)))
     except CheckpointError as err:
         raise CLIError(str(err)) from None
 
@@ -83,13 +86,17 @@ def cmd_phases(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from baroinv.comparisons.studies.benchmark import ABLATION, METHODS, compare
+    from baroinv.baroreflex.estimators import registry
+    from baroinv.comparisons.studies.benchmark import compare, default_methods
 
-    methods = tuple(m.strip() for m in args.methods.split(","))
-    unknown = set(methods) - set(METHODS) - {ABLATION}
+    methods = (tuple(m.strip() for m in args.methods.split(",")) if args.methods
+               else default_methods())
+    unknown = set(methods) - set(registry.names())
     if unknown:
-        raise CLIError(f"--methods: unknown method(s) {', '.join(sorted(unknown))}")
-    if args.weights and "piisne" in methods:
+        raise CLIError(f"--methods: unknown method(s) {', '.join(sorted(unknown))}; choose "
+                       f"from {', '.join(registry.names())}")
+    if args.weights and any(("weights", "weights") in registry.get(m).file_options
+                            for m in methods):
         check_weights(args.weights)
     from baroinv.comparisons.studies.scenario_study import attach_manifest
 
@@ -101,7 +108,9 @@ def cmd_compare(args) -> int:
                   params=params_from(config), jobs=args.jobs, progress=not args.no_progress,
                   force=args.force, calibrate=args.calibrate,
                   calibration_window=args.calibration_window, oracle=not args.no_oracle,
-                  band=None if args.band is None else band_level(args.band))
+                  band=None if args.band is None else band_level(args.band),
+                  tables={registry.get(m).section: config[registry.get(m).section]
+                          for m in methods if registry.get(m).section in config})
     report = (Path(args.out) / "report.md").read_text()
     print(report.split("## Figures")[0])
     print(f"report: {Path(args.out) / 'report.md'}")
@@ -219,8 +228,9 @@ def add_compare(sub, shared) -> None:
                        "metrics.csv, metrics.json, report.md and figures.")
     add_inputs(p)
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--methods", default="algebraic,ocp,piisne,smo,static,ukf,wiener",
-                   help="comma-separated; add piisne_no_li for the L_ID ablation section")
+    p.add_argument("--methods", default=None,
+                   help="comma-separated registered methods (default: all of them but "
+                   "piisne_no_li, the L_ID ablation); [<method>] tables of --config apply")
     p.add_argument("--no-oracle", action="store_true",
                    help="skip the per-scenario oracle grids (scenario folders)")
     add_band_option(p)
