@@ -100,7 +100,8 @@ def test_cli_compare_applies_the_method_tables_of_config(paths, tmp_path):
 
     rec, root = paths
     cfg = tmp_path / "c.toml"
-    cfg.write_text("[static.preprocess]\nsavgol_window_s = 7.0\n[static.window]\nadaptive = false\n")
+    cfg.write_text("[static.preprocess]\nsavgol_window_s = 7.0\n"
+                   "[static.window]\nadaptive = false\n")
     out = tmp_path / "out"
     assert main(["compare", str(root / "rec.csv"), "--out", str(out), "--methods", "static",
                  "--config", str(cfg), "--no-progress", "--no-oracle", "--jobs", "0"]) == 0
