@@ -9,7 +9,7 @@ A TOML file holds tables named after the config sections, e.g.::
     [algebraic.preprocess]
     savgol_window_s = 16.0
 
-    [ocp.margins]
+    [ocp.problem.margins]
     eps_sat = 0.01
 
 The schema is the frozen dataclasses themselves (their fields and type annotations), checked
