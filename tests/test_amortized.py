@@ -120,12 +120,10 @@ def test_context_sees_the_noise_level_and_the_band_power(sigma):
     assert -0.4 < c[3] < -0.15  # white noise: the local cubic's residual anticorrelates
 
 
-def test_noise_color_tells_beat_held_heart_rate_from_white_noise():
-    from baroinv.baroreflex.data.synthetic import scenario
-
+def test_noise_color_tells_beat_held_heart_rate_from_white_noise(bank):
     dt = 0.2
-    beats = next(scenario("beats", duration_s=300.0).recordings(1, seed=2))
-    white = next(scenario("slow", duration_s=300.0).recordings(1, seed=2))
+    beats = bank.scenario("beats", 1, seed=2, duration_s=300.0)[0]
+    white = bank.scenario("slow", 1, seed=2, duration_s=300.0)[0]
     assert residual_lag1(beats.H, dt) > 0.05 > -0.15 > residual_lag1(white.H, dt)
 
 

@@ -25,14 +25,14 @@ def test_every_scenario_is_seeded_and_inside_the_band(name):
         assert r.name.startswith(name)
 
 
-def test_fast_scenario_carries_mayer_and_respiratory_power():
-    r = next(scenario("fast", duration_s=300.0).recordings(1, seed=2))
+def test_fast_scenario_carries_mayer_and_respiratory_power(bank):
+    r = bank.scenario("fast", 1, seed=2, duration_s=300.0)[0]
     x = r.Psp - r.Psp.mean()
     f = np.fft.rfftfreq(x.size, 1 / 5.0)
     power = np.abs(np.fft.rfft(x)) ** 2
     mayer = power[(f >= 0.05) & (f <= 0.15)].sum()
     resp = power[(f > 0.15) & (f <= 0.4)].sum()
-    slow = next(scenario("slow", duration_s=300.0).recordings(1, seed=2))
+    slow = bank.scenario("slow", 1, seed=2, duration_s=300.0)[0]
     y = slow.Psp - slow.Psp.mean()
     slow_power = np.abs(np.fft.rfft(y)) ** 2
     assert mayer > 3 * slow_power[(f >= 0.05) & (f <= 0.15)].sum()

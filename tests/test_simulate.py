@@ -25,8 +25,8 @@ def _reference(t, u, params, t_eval):
 
 
 def test_rk4_matches_tight_solve_ivp(params):
-    desc = draw_envelope(np.random.default_rng(3), SyntheticConfig(duration_s=100))
-    t = np.arange(0.0, 100.0 + 1e-9, 0.005)
+    desc = draw_envelope(np.random.default_rng(3), SyntheticConfig(duration_s=60))
+    t = np.arange(0.0, 60.0 + 1e-9, 0.005)  # 12 000 steps; the reference's cost is per step
     u = envelope(t, desc)
     traj = simulate(t, u, params, keep_every=20)
     ref = _reference(t, u, params, traj.t)

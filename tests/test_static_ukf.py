@@ -98,20 +98,19 @@ def test_ukf_config_refuses_an_unknown_rule():
         UKFConfig(cv_every=1)
 
 
-def test_static_window_candidates_start_at_the_floor():
-    from baroinv.baroreflex.data.synthetic import scenario
+def test_static_window_candidates_start_at_the_floor(bank):
     from baroinv.baroreflex.estimators.adaptive import WindowChoice
     from baroinv.baroreflex.estimators.static import MIN_WINDOW_S, StaticConfig
     from baroinv.baroreflex.estimators.static import estimate as static_estimate
 
     assert min(StaticConfig().window.grid_s) >= MIN_WINDOW_S
-    rec = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
+    rec = bank.scenario("fast", 1, seed=1, duration_s=300)[0]
     unrestricted = static_estimate(rec, config=StaticConfig(window=WindowChoice()))
     assert unrestricted.extra["smoothing"]["savgol_window_s"] < MIN_WINDOW_S  # GCV: 2.5 s
     assert static_estimate(rec).extra["smoothing"]["savgol_window_s"] >= MIN_WINDOW_S
 
 
-def test_static_window_floor_is_longer_on_beat_held_heart_rate():
+def test_static_window_floor_is_longer_on_beat_held_heart_rate(bank):
     from dataclasses import replace
 
     from baroinv.baroreflex.data.synthetic import Fast
@@ -124,7 +123,7 @@ def test_static_window_floor_is_longer_on_beat_held_heart_rate():
     held = next(Fast(duration_s=300, beats=True, noise_bpm=0.5, beat_jitter_s=0.003,
                      ectopic_rate=0.02)  # the beat-held kind of the mixed class
                 .recordings(1, seed=1))
-    white = next(iter(scenario("fast", duration_s=300).recordings(1, seed=1)))
+    white = bank.scenario("fast", 1, seed=1, duration_s=300)[0]
     on_held = static_estimate(held).extra["smoothing"]
     on_white = static_estimate(white).extra["smoothing"]
     assert on_held["noise_color"] > 0 > on_white["noise_color"]
