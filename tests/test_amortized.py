@@ -231,8 +231,8 @@ def test_solve_without_weights_uses_the_shipped_network(tmp_path, capsys):
     csv = tmp_path / "r.csv"
     write_recording_csv(rec, csv)
     out = tmp_path / "o"
-    assert main(["solve", str(csv), "--method", "piisne", "--out", str(out),
-                 "--no-progress"]) == 0
+    assert main(["solve", str(csv), "--method", "piisne", "--out", str(out), "--jobs", "0",
+                 "--no-progress"]) == 0  # in process: no worker re-importing torch
     import json
 
     diag = json.loads((out / "r.json").read_text())

@@ -91,7 +91,7 @@ def test_config_file_is_used_and_recorded(sim_dir, tmp_path):
     cfg.write_text("[params]\nDeltaV = 55.0\n[algebraic.preprocess]\nsavgol_window_s = 8.0\n")
     one = next(sim_dir.glob("*.csv"))
     out = tmp_path / "o"
-    assert main(["solve", str(one), "--out", str(out), "--config", str(cfg),
+    assert main(["solve", str(one), "--out", str(out), "--config", str(cfg), "--jobs", "0",
                  "--no-progress"]) == 0
     diag = json.loads((out / f"{one.stem}.json").read_text())
     assert diag["params"]["DeltaV"] == 55.0

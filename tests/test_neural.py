@@ -143,7 +143,7 @@ def test_cli_train_and_solve(trained, tmp_path, capsys):
     write_recording_csv(recs[1], csv)
     out = tmp_path / "o"
     assert main(["solve", str(csv), "--method", "piisne", "--weights", str(path), "--out",
-                 str(out), "--no-progress"]) == 0
+                 str(out), "--jobs", "0", "--no-progress"]) == 0
     assert (out / "r.json").exists()
     bad = tmp_path / "bad.pt"
     bad.write_text("not a model")

@@ -58,7 +58,8 @@ def test_every_method_estimates_segments_and_invents_nothing_in_the_gap(holed, m
 def test_solve_writes_no_interpolated_samples(holed, tmp_path):
     write_recording_csv(holed, tmp_path / "holed.csv")
     out = tmp_path / "out"
-    assert main(["solve", str(tmp_path / "holed.csv"), "--out", str(out), "--no-progress"]) == 0
+    assert main(["solve", str(tmp_path / "holed.csv"), "--out", str(out), "--jobs", "0",
+                 "--no-progress"]) == 0
     t = np.loadtxt(out / "holed.csv", delimiter=",", skiprows=1)[:, 0]
     diag = json.loads((out / "holed.json").read_text())
     assert t.size <= len(holed) and not np.any((t > 150) & (t < 750))
