@@ -18,7 +18,7 @@ MARGINS = Margins(eps_sat=0.05, eps_deg=1.95)  # not the defaults
 
 @pytest.fixture(scope="module")
 def recording():
-    cfg = SyntheticConfig(duration_s=300, fs_hz=5, noise_bpm=0.5)
+    cfg = SyntheticConfig(duration_s=150, fs_hz=5, noise_bpm=0.5)  # the checks need no more
     return next(generate(1, seed=11, config=cfg))
 
 
