@@ -1,5 +1,7 @@
 """Every registered method through the same checks (the idea of scikit-learn's
-check_estimator): one call shape, one Estimate, the given margins honoured, files round-trip."""
+check_estimator): one call shape, one Estimate, the given margins honoured, files round-trip;
+and one pipeline: the same estimate through ``compare``'s path, ``solve``'s path and
+``baroinv.estimate``, with ``piisne`` meaning the same in all three."""
 
 import json
 from dataclasses import asdict
@@ -7,11 +9,14 @@ from dataclasses import asdict
 import numpy as np
 import pytest
 from baroinv.baroreflex.config import override
+from baroinv.baroreflex.data.recording import read_recording_csv, write_recording_csv
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.estimators.result import BAND_COLUMNS, Estimate, Flag, Status
+from baroinv.baroreflex.estimators.smo import SMOGains, save_gains
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.baroreflex.run.estimate_files import read_estimate, save_estimate
+from baroinv.baroreflex.run.pipeline import solve_file
 
 MARGINS = Margins(eps_sat=0.05, eps_deg=1.95)  # not the defaults
 
@@ -92,3 +97,106 @@ def test_a_custom_method_joins_the_registry(recording):
         methods.unregister("algebraic_copy")
     with pytest.raises(ValueError, match="unknown method 'algebraic_copy'"):
         methods.get("algebraic_copy")
+
+
+# One pipeline: compare and solve give the same estimate
+
+#: small trainings for the per-recording networks, the same table on every path
+TABLES = {name: {"network": {"lbfgs_iterations": 5, "adam_epochs": 1}}
+          for name in ("piisne_per_recording", "piisne_no_li")}
+
+
+def same(name: str) -> dict:
+    """The tolerance of "the same estimate": the CSV's 10 digits, and float32 rounding for the
+    networks (PyTorch's sums depend on the thread count of the process that runs them)."""
+    network = name.startswith("piisne")
+    return {"rtol": 1e-6 if network else 1e-9, "atol": 1e-6 if network else 1e-9}
+
+
+@pytest.fixture(scope="module")
+def paths(tmp_path_factory):
+    """One 90 s recording at 5 Hz on disk, and a gains file for the SMO (compare would
+    otherwise calibrate gains jointly on its inputs, which solve does not)."""
+    root = tmp_path_factory.mktemp("contract")
+    rec = next(generate(1, seed=21, config=SyntheticConfig(duration_s=90, fs_hz=5,
+                                                           noise_bpm=0.5)))
+    rec.name = "rec"
+    write_recording_csv(rec, root / "rec.csv")
+    save_gains(str(root / "gains.json"), SMOGains(), {"note": "defaults"})
+    return read_recording_csv(root / "rec.csv"), root  # what solve reads, to the last digit
+
+
+@pytest.fixture(scope="module")
+def compared(paths):
+    from baroinv.comparisons.studies.benchmark import compare
+
+    rec, root = paths
+    res = compare([rec], root / "compare", methods=tuple(methods.names()),
+                  gains=str(root / "gains.json"), jobs=0, progress=False, oracle=False,
+                  tables=TABLES)
+    return res, root / "compare" / "estimates"
+
+
+@pytest.mark.parametrize("name", methods.names())
+def test_compare_and_solve_give_the_same_estimate(name, paths, compared):
+    rec, root = paths
+    res, estimates = compared
+    assert not [f for f in res["failures"] if f["task"].startswith(f"{name}/")]
+    table = dict(TABLES.get(name, {}))
+    for option, field in methods.get(name).file_options:
+        if option == "gains":
+            table[field] = str(root / "gains.json")
+    out = root / "solve" / name
+    task = solve_file(root / "rec.csv", name, out, {}, table, force=True, plot=False)
+    assert task.status == "done", task.message
+    a, b = read_estimate(estimates / name, "rec"), read_estimate(out, "rec")
+    assert a.method == b.method == name and a.status == b.status
+    for col in ("P", "Psp", "s", "H"):
+        assert np.allclose(getattr(a, col), getattr(b, col), **same(name)), col
+    assert np.array_equal(a.flags, b.flags)
+    assert sorted(a.bands) == sorted(b.bands)
+
+
+def test_piisne_in_compare_is_the_network_solve_uses(paths, compared):
+    """``piisne`` is the shipped network everywhere; the per-recording protocol has its own
+    name, trains on the first half, and moves every method's scoring after it."""
+    import baroinv
+
+    rec, _ = paths
+    res, estimates = compared
+    shipped = baroinv.estimate(rec, "piisne")
+    assert np.allclose(read_estimate(estimates / "piisne", "rec").Psp, shipped.Psp,
+                       **same("piisne"))
+    assert "trained_on_s" not in shipped.extra
+    trained = read_estimate(estimates / "piisne_per_recording", "rec")
+    assert trained.extra["trained_on_s"][1] < rec.t[-1] / 2 + 1
+    assert res["scored_on"].startswith("samples after")
+
+
+def test_without_a_training_method_every_method_is_scored_on_the_whole_recording(paths,
+                                                                                 compared):
+    from baroinv.comparisons.studies.benchmark import _scores, _trained_until
+
+    rec, _ = paths
+    _, estimates = compared
+    static = read_estimate(estimates / "static", "rec")
+    assert _trained_until({("static", "rec"): static}) == {}
+    whole, after = _scores(rec, static), _scores(rec, static, trained_until=rec.t[-1] / 2)
+    assert whole["Psp_smape"] == pytest.approx(static.metrics["Psp"]["smape"], rel=1e-6)
+    assert after["Psp_smape"] != whole["Psp_smape"]
+
+
+def test_cli_compare_applies_the_method_tables_of_config(paths, tmp_path):
+    from baroinv.cli import main
+
+    rec, root = paths
+    cfg = tmp_path / "c.toml"
+    cfg.write_text("[static.preprocess]\nsavgol_window_s = 7.0\n"
+                   "[static.window]\nadaptive = false\n")
+    out = tmp_path / "out"
+    assert main(["compare", str(root / "rec.csv"), "--out", str(out), "--methods", "static",
+                 "--config", str(cfg), "--no-progress", "--no-oracle", "--jobs", "0"]) == 0
+    est = read_estimate(out / "estimates" / "static", "rec")
+    assert est.config["preprocess"]["savgol_window_s"] == 7.0
+    assert main(["compare", str(root / "rec.csv"), "--out", str(tmp_path / "o2"),
+                 "--methods", "statik", "--no-progress"]) == 1
