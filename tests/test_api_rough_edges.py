@@ -361,3 +361,19 @@ def test_a_failed_fsync_leaves_no_file(tmp_path, monkeypatch):
         atomic.write_text_atomic(tmp_path / "x.json", "{}\n")
     assert list(tmp_path.iterdir()) == []
 
+
+
+def test_solve_and_check_say_when_a_recording_breaks_the_estimators_assumptions(tmp_path):
+    import json
+
+    from baroinv.cli import main
+
+    t = np.arange(0.0, 30.0, 1.0)  # 1 Hz for 30 s
+    path = tmp_path / "slow.csv"
+    path.write_text("t,H\n" + "\n".join(f"{x:g},{72 + np.sin(x / 5):.3f}" for x in t) + "\n")
+    out = tmp_path / "out"
+    assert main(["solve", str(path), "--method", "static", "--out", str(out), "--jobs", "0",
+                 "--no-progress"]) == 0
+    diag = json.loads((out / "slow.json").read_text())
+    assert any("below 3.5 Hz" in w for w in diag["assumption_warnings"])
+    assert "below 3.5 Hz" in diag["message"]

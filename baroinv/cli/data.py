@@ -82,6 +82,8 @@ def cmd_check(args) -> int:
             continue
         print(f"{path} ({len(rec)} samples, {rec.duration:.1f} s at {rec.sampling_rate:.3g} Hz, "
               f"H {rec.H.min():.1f}-{rec.H.max():.1f} bpm)")
+        for problem in rec.assumption_problems():  # estimated all the same, but say so
+            print(f"  warning: {problem}")
         ranges = split_at_gaps(rec)
         for a, b in ranges:  # gaps are never interpolated over: one report per segment
             indent = "  " if len(ranges) == 1 else "    "

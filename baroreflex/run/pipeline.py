@@ -102,6 +102,11 @@ def estimate_recording(recording: Recording, method="algebraic", *,
     est.extra.setdefault("recording", recording.name)
     if cal_info is not None:
         est.extra["calibration"] = cal_info
+    problems = recording.assumption_problems(
+        calibration_window_s=calibration.window_s if cal_info is not None else None)
+    if problems:  # estimated all the same; the result says what it rests on
+        est.extra["assumption_warnings"] = problems
+        est.message = "; ".join([est.message, *problems])
     given = params if isinstance(method, str | methods.Method) else getattr(method, "params",
                                                                               None)
     _honest_levels(est, recording, given, cal_info, p)
