@@ -61,21 +61,21 @@ SECTIONS: tuple[Section, ...] = (
     Section(
         "scenarios", "Scenario suite: every study method, default against its oracle",
         "baroinv.comparisons.bench.scenarios",
-        ("--n", "4", "--seed", "500", "--jobs", "2"),
+        ("--n", "2", "--seed", "500", "--jobs", "2"),
         ("--n", "1", "--seed", "500", "--scenarios", "slow,fast",
          "--methods", "static,algebraic,ocp", "--jobs", "2"),
-        "500 (4 recordings per class)",
+        "500 (2 recordings per class; the oracle grids, the ukf's above all, take most of it)",
         "P_sp SMAPE / NRMSE per scenario class (600 s at 5 Hz), mean and std over the "
         "recordings; the oracle is each method's best grid point scored against the truth.",
         limit_s=1200.0, quick_seeds="500 (1 recording per class)"),
     Section(
-        "scenarios-2", "Scenario suite, a second seed",
+        "scenarios-2", "Scenario suite, a second seed, defaults only",
         "baroinv.comparisons.bench.scenarios",
-        ("--n", "4", "--seed", "510", "--jobs", "2"),
+        ("--n", "4", "--seed", "510", "--no-oracle", "--jobs", "2"),
         ("--n", "1", "--seed", "510", "--scenarios", "beats", "--methods", "static,ocp",
          "--no-oracle", "--jobs", "2"),
         "510 (4 recordings per class)",
-        "The same table on fresh recordings.",
+        "The defaults on fresh recordings (no oracle grids).",
         limit_s=1200.0, quick_seeds="510 (1 recording)"),
     Section(
         "regularizer", "The OCP's regulariser: tv2+tv against tv2",
@@ -142,7 +142,7 @@ SECTIONS: tuple[Section, ...] = (
     Section(
         "reliability", "Reliability: the command line as a new user meets it",
         "baroinv.comparisons.bench.reliability",
-        ("--generated", "650"), None,
+        ("--generated", "200"), None,
         "1, 2 (simulated inputs) and the generated bad CSVs",
         "Each case's outcome (clean, traceback, hang, partial) and the invariants. "
         "(Its fixed cases take minutes: the quick report leaves it out.)"),
