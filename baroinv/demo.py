@@ -35,8 +35,9 @@ def main() -> int:
           "--no-progress"])
     step("compare every estimator: algebraic, OCP, PIISNE (trained above), SMO, and the "
          "quasi-static floor and UKF + RTS peer",
-         ["compare", str(sim), "--out", str(OUT / "compare"), "--weights",
-          str(OUT / "piisne.pt"), "--no-progress"])
+         ["compare", str(sim), "--out", str(OUT / "compare"), "--methods",
+          "algebraic,ocp,piisne,smo,static,ukf,wiener", "--weights", str(OUT / "piisne.pt"),
+          "--no-progress"])
 
     data = shared_data_dir()
     if data is None:
