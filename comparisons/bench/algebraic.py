@@ -10,11 +10,17 @@ import time
 
 import numpy as np
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, draw_envelope, envelope, generate
-from baroinv.baroreflex.estimators.algebraic import estimate, invert
+from baroinv.baroreflex.estimators.algebraic import invert
 from baroinv.baroreflex.model.equations import rates
 from baroinv.baroreflex.model.left_inverse import Margins
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.model.simulate import simulate
+from baroinv.baroreflex.run.pipeline import estimate_recording
+
+
+def estimate(recording, params=None, config=None):
+    """The algebraic estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "algebraic", params=params, config=config)
 
 
 def exact_derivative_errors(p: Parameters, n: int = 3) -> list[tuple[float, float]]:

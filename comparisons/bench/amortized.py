@@ -88,20 +88,10 @@ def run_method(method, rec, p, amortized):
         except TrainingCollapsed:
             return None
         out = {"t": e.t, "P": e.P, "Psp": e.Psp}
-    elif method == "algebraic":
-        from baroinv.baroreflex.estimators.algebraic import estimate
+    else:  # algebraic, ocp, static: the pipeline every command uses
+        from baroinv.baroreflex.run.pipeline import estimate_recording
 
-        e = estimate(rec, params=p)
-        out = {"t": e.t, "P": e.P, "Psp": e.Psp}
-    elif method == "ocp":
-        from baroinv.inverse_ocp.solve import estimate
-
-        e = estimate(rec, params=p)
-        out = {"t": e.t, "P": e.P, "Psp": e.Psp}
-    else:
-        from baroinv.baroreflex.estimators.static import estimate
-
-        e = estimate(rec, params=p)
+        e = estimate_recording(rec, method, params=p)
         out = {"t": e.t, "P": e.P, "Psp": e.Psp}
     out["seconds"] = time.perf_counter() - start
     return out

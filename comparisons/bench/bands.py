@@ -27,9 +27,14 @@ from baroinv.baroreflex.config import override
 from baroinv.baroreflex.data.synthetic import scenario
 from baroinv.baroreflex.estimators.metrics import scored_mask
 from baroinv.baroreflex.model.parameters import Parameters
+from baroinv.baroreflex.run.pipeline import estimate_recording
 from baroinv.inverse_ocp.problem import OCPConfig
-from baroinv.inverse_ocp.solve import estimate
 from scipy.stats import norm
+
+
+def estimate(recording, params=None, config=None):
+    """The ocp estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "ocp", params=params, config=config)
 
 SCENARIO_NAMES = ("slow", "fast", "beats", "noisy")
 
@@ -142,7 +147,6 @@ def real(folder, config) -> list[str]:
     mean sd of P from the calibrated H0/DeltaV alone [mmHg]."""
     from baroinv.baroreflex.data.recording import read_recording_csv
     from baroinv.baroreflex.run.calibration import Calibration
-    from baroinv.baroreflex.run.pipeline import estimate_recording
 
     lines = [f"{'recording':<28} {'cov MAP':>8} {'P width':>8} {'RMSE P':>7} "
              f"{'param sd':>8} {'status'}"]

@@ -18,9 +18,19 @@ import numpy as np
 from baroinv.baroreflex.config import override
 from baroinv.baroreflex.data.recording import Recording
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
-from baroinv.baroreflex.estimators.algebraic import estimate as algebraic
+from baroinv.baroreflex.run.pipeline import estimate_recording
 from baroinv.inverse_ocp.problem import OCPConfig
-from baroinv.inverse_ocp.solve import estimate as ocp
+
+
+def algebraic(recording, params=None, config=None):
+    """The algebraic estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "algebraic", params=params, config=config)
+
+
+def ocp(recording, params=None, config=None):
+    """The OCP estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "ocp", params=params, config=config)
+
 
 VARS = (("P", "smape"), ("Psp", "smape"), ("P", "nrmse"), ("Psp", "nrmse"))
 #: The default before issue 10: lambda 1, the fixed 12 s window, no prior mean, IPOPT's own

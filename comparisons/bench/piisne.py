@@ -12,9 +12,14 @@ from dataclasses import replace
 
 import numpy as np
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
-from baroinv.baroreflex.estimators.algebraic import estimate as algebraic
+from baroinv.baroreflex.run.pipeline import estimate_recording
 from baroinv.neural.estimator import PIISNE
 from baroinv.neural.train import PIISNEConfig, TrainingCollapsed
+
+
+def algebraic(recording, params=None, config=None):
+    """The algebraic estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "algebraic", params=params, config=config)
 
 SIM = SyntheticConfig(duration_s=3000, fs_hz=5, noise_bpm=1.0)
 

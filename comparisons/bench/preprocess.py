@@ -16,8 +16,14 @@ from dataclasses import replace
 import numpy as np
 from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 from baroinv.baroreflex.estimators.adaptive import WindowChoice
-from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig, estimate
+from baroinv.baroreflex.estimators.algebraic import AlgebraicConfig
 from baroinv.baroreflex.estimators.preprocess import PreprocessConfig
+from baroinv.baroreflex.run.pipeline import estimate_recording
+
+
+def estimate(recording, params=None, config=None):
+    """The algebraic estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "algebraic", params=params, config=config)
 
 
 def sweep(recordings, windows, orders, base: PreprocessConfig) -> list[dict]:

@@ -16,9 +16,15 @@ import argparse
 
 import numpy as np
 from baroinv.baroreflex.data.recording import Recording
-from baroinv.baroreflex.estimators.ukf import UKFConfig, estimate
+from baroinv.baroreflex.estimators.ukf import UKFConfig
 from baroinv.baroreflex.model.parameters import Parameters
 from baroinv.baroreflex.model.simulate import simulate
+from baroinv.baroreflex.run.pipeline import estimate_recording
+
+
+def estimate(recording, params=None, config=None):
+    """The ukf estimate through the pipeline every command uses."""
+    return estimate_recording(recording, "ukf", params=params, config=config)
 
 
 def random_walk_recording(q_true: float, seed: int, duration_s: float = 300.0,
