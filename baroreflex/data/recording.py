@@ -56,6 +56,12 @@ SMOOTHING_WINDOWS_NEEDED = 3
 MIN_DURATION_S = SMOOTHING_WINDOWS_NEEDED * SMOOTHING_WINDOW_S
 
 
+
+#: printf format of the time column of every CSV the tool writes: 15 significant digits keep
+#: unix epoch seconds (1.7e9, as wearables export them) to 10 us, so absolute times survive
+TIME_FORMAT = "%.15g"
+
+
 class RecordingWarning(UserWarning):
     """A recording the estimators accept but whose rate or duration breaks what they
     assume (:meth:`Recording.assumption_problems`)."""
@@ -364,4 +370,5 @@ def read_recording_csv(path: str | os.PathLike, name: str | None = None) -> Reco
 def write_recording_csv(rec: Recording, path: str | os.PathLike) -> None:
     """Write ``rec`` as a recording CSV, atomically."""
     cols = ["t", "H"] + [c for c in OPTIONAL_COLUMNS if getattr(rec, c) is not None]
-    write_csv_atomic(path, cols, [getattr(rec, c) for c in cols], ["%.10g"] * len(cols))
+    write_csv_atomic(path, cols, [getattr(rec, c) for c in cols],
+                     [TIME_FORMAT] + ["%.10g"] * (len(cols) - 1))

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 from baroinv.baroreflex.data.atomic import write_csv_atomic, write_text_atomic
+from baroinv.baroreflex.data.recording import TIME_FORMAT
 from baroinv.baroreflex.estimators.result import BAND_COLUMNS, COLUMNS, Estimate
 from baroinv.baroreflex.run.outputs import OutputError
 
@@ -46,7 +47,7 @@ def write_estimate(est: Estimate, outdir: str | os.PathLike, name: str) -> tuple
     csv_path, json_path = estimate_paths(outdir, name)
     check_replaceable(csv_path)
     bands = [c for c in BAND_COLUMNS if c in est.bands]
-    fmt = ["%.10g"] * (len(COLUMNS) - 1) + ["%d"] + ["%.10g"] * len(bands)
+    fmt = [TIME_FORMAT] + ["%.10g"] * (len(COLUMNS) - 2) + ["%d"] + ["%.10g"] * len(bands)
     write_csv_atomic(csv_path, (*COLUMNS, *bands),
                      [getattr(est, c) for c in COLUMNS] + [est.bands[c] for c in bands], fmt)
     write_text_atomic(json_path, json.dumps(_jsonable(est.diagnostics()), indent=2) + "\n")
