@@ -46,6 +46,15 @@ __all__ = [
 ]
 
 
+def _parameters(params, where: str = "params") -> Parameters | None:
+    """``params`` checked: None or a :class:`Parameters` (a TypeError naming the argument)."""
+    if params is None or isinstance(params, Parameters):
+        return params
+    hint = " (Parameters(**d) builds one from a dict)" if isinstance(params, dict) else ""
+    raise TypeError(f"{where}: expected a baroinv.Parameters or None, not "
+                    f"{type(params).__name__}{hint}")
+
+
 def methods() -> list[str]:
     """Returns the names of the registered estimators (``method=`` of :func:`estimate`)."""
     from baroinv.baroreflex.estimators import registry
@@ -74,6 +83,10 @@ def register_method(method: Method, *, replace: bool = False) -> Method:
     it (``replace=True`` overwrites a name). Returns ``method``."""
     from baroinv.baroreflex.estimators.registry import register
 
+    if not isinstance(method, Method):
+        raise TypeError(f"method: expected a baroinv.Method record, not "
+                        f"{type(method).__name__} (Method(name, 'module:estimate', "
+                        "'module:Config', section, summary))")
     return register(method, replace=replace)
 
 
@@ -132,6 +145,7 @@ def simulate(n: int = 1, *, seed: int = 0, params: Parameters | None = None,
     """
     from baroinv.baroreflex.data.synthetic import SyntheticConfig, generate
 
+    params = _parameters(params)
     cfg = SyntheticConfig(**options)
     bar = None
     if progress:
@@ -152,8 +166,8 @@ def calibrate(recording: Recording, mode: str = "rest", *, params: Parameters | 
     Returns the calibrated parameters and a report."""
     from baroinv.baroreflex.run.calibration import calibrate as _calibrate
 
-    return _calibrate(recording, params or Parameters(), Calibration(mode, window_s),
-                      reference=reference)
+    return _calibrate(recording, _parameters(params) or Parameters(),
+                      Calibration(mode, window_s), reference=reference)
 
 
 def estimate(recording, method="ocp", *, params: Parameters | None = None,
@@ -185,6 +199,10 @@ def estimate(recording, method="ocp", *, params: Parameters | None = None,
     if band is not None:
         config_overrides = {**config_overrides, "level": _band_level(method, band,
                                                                     config_overrides)}
+    params = _parameters(params)
+    if not (calibrate is None or isinstance(calibrate, str | Calibration)):
+        raise TypeError(f"calibrate: expected 'rest', 'bp', a baroinv.Calibration or None, not "
+                        f"{type(calibrate).__name__}")
     cal = Calibration(calibrate) if isinstance(calibrate, str) else calibrate
     recording.warn_assumptions(
         calibration_window_s=cal.window_s if cal is not None and cal.mode != "none" else None,
@@ -241,7 +259,8 @@ def check(recording, *, params: Parameters | None = None, margins: Margins | Non
         recording = read_recording(recording)
     cfg = AlgebraicConfig()
     f = filter_heart_rate(recording, cfg.preprocess)
-    return admissibility_report(f.t, f.H, f.dH, params or Parameters(), margins or cfg.margins)
+    return admissibility_report(f.t, f.H, f.dH, _parameters(params) or Parameters(),
+                                margins or cfg.margins)
 
 
 def ingest(source, *, fs: float = 5.0) -> list[tuple[Recording, dict]]:
@@ -269,7 +288,7 @@ def train(recordings, *, params: Parameters | None = None, progress: bool = True
     from baroinv.neural.train import PIISNEConfig
 
     cfg = override(PIISNEConfig(), **config_overrides)
-    return PIISNE(cfg, params).fit(list(recordings), progress=progress)
+    return PIISNE(cfg, _parameters(params)).fit(list(recordings), progress=progress)
 
 
 def compare(recordings, out, *, methods=None, params: Parameters | None = None, jobs: int = 0,
@@ -291,7 +310,8 @@ def compare(recordings, out, *, methods=None, params: Parameters | None = None, 
     from baroinv.comparisons.studies import benchmark
 
     kwargs = {"methods": methods} if methods is not None else {}
-    return benchmark.compare(list(recordings), out, params=params, jobs=jobs, **kwargs,
+    return benchmark.compare(list(recordings), out, params=_parameters(params), jobs=jobs,
+                             **kwargs,
                              **options)
 
 
@@ -318,7 +338,7 @@ def stability(out, *, params: Parameters | None = None, **options):
     """
     from baroinv.comparisons.studies.stability_study import StudyConfig, run
 
-    return run(out, StudyConfig(**options), params or Parameters())
+    return run(out, StudyConfig(**options), _parameters(params) or Parameters())
 
 
 # The citation, kept in the package (the paper's source and CITATION.cff are not installed);

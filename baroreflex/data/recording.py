@@ -57,6 +57,15 @@ MIN_DURATION_S = SMOOTHING_WINDOWS_NEEDED * SMOOTHING_WINDOW_S
 
 
 
+def _real_column(value, column: str, name: str) -> np.ndarray:
+    """``value`` as a float array, or a RecordingError: complex numbers, text or objects are
+    not samples (numpy would drop an imaginary part with only a warning)."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "biuf":
+        raise RecordingError(name, f"column {column} holds {arr.dtype} values, not real numbers")
+    return arr.astype(float, copy=False)
+
+
 #: printf format of the time column of every CSV the tool writes: 15 significant digits keep
 #: unix epoch seconds (1.7e9, as wearables export them) to 10 us, so absolute times survive
 TIME_FORMAT = "%.15g"
@@ -97,12 +106,10 @@ class Recording:
     metadata: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.t = np.asarray(self.t, dtype=float)
-        self.H = np.asarray(self.H, dtype=float)
-        for col in OPTIONAL_COLUMNS:
+        for col in ("t", "H", *OPTIONAL_COLUMNS):
             value = getattr(self, col)
             if value is not None:
-                setattr(self, col, np.asarray(value, dtype=float))
+                setattr(self, col, _real_column(value, col, self.name))
         validate(self)
 
     def __len__(self) -> int:
