@@ -46,3 +46,19 @@ def test_a_recording_of_complex_or_text_samples_is_refused(H, kind):
     with pytest.raises(baroinv.RecordingError, match=f"column H holds {kind} values"):
         baroinv.Recording(np.arange(50.0), H)
     assert len(baroinv.Recording(np.arange(50), np.full(50, 70))) == 50  # integers are numbers
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["simulate", "--n", "-1"], "argument --n: -1 is not a count"),
+    (["simulate", "--duration", "1e12"], "argument --duration: 1e12 is outside (0, 86400] s"),
+    (["simulate", "--duration", "nan"], "argument --duration: nan is outside"),
+    (["ingest", "x.csv", "--fs", "1e6"], "argument --fs: 1e6 is outside (0, 100] Hz")])
+def test_sizes_that_would_exhaust_memory_are_refused_in_one_line(argv, message, tmp_path,
+                                                                 capsys):
+    from baroinv.cli import main
+
+    with pytest.raises(SystemExit) as exit_:
+        main([*argv, "--out", str(tmp_path / "out")])
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert message in err[-1] and not (tmp_path / "out").exists()

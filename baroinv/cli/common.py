@@ -110,6 +110,40 @@ def check_margins(cfg, params: Parameters, where: str) -> None:
         raise ConfigError(f"{where}{problems[0]}")
 
 
+#: the longest recording ``simulate`` makes [s]: 24 h is 1.7e7 integration steps of 5 ms
+MAX_SIMULATED_S = 86400.0
+#: the highest output rate ``ingest`` resamples to [Hz]: heart rate carries nothing near it,
+#: and the estimators work at 5-10 Hz (a 1 MHz grid of an hour is 29 GB per column)
+MAX_GRID_HZ = 100.0
+
+
+def count(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{n} is not a count (>= 1)")
+    return n
+
+
+def bounded(upper: float, unit: str):
+    """An argparse type: a finite number in (0, ``upper``] ``unit``."""
+    import math
+
+    def parse(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not (math.isfinite(x) and 0.0 < x <= upper):
+            raise argparse.ArgumentTypeError(f"{text} is outside (0, {upper:g}] {unit}")
+        return x
+
+    return parse
+
+
 def band_level(value: float) -> float:
     """``--band LEVEL``: the central band's probability, 0 for no band."""
     if not 0.0 <= value < 1.0:

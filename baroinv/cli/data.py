@@ -11,9 +11,13 @@ from baroinv.baroreflex.run.batch import run_batch
 from baroinv.cli.common import (
     EXIT_FAILED,
     EXIT_OK,
+    MAX_GRID_HZ,
+    MAX_SIMULATED_S,
     CLIError,
     add_inputs,
+    bounded,
     collect_inputs,
+    count,
     load_config,
     method_config,
     params_from,
@@ -140,14 +144,15 @@ def add_simulate(sub, shared) -> None:
                        help="write the synthetic dataset (paper VIII.C)",
                        description="Simulate recordings driven by random P_sp envelopes and "
                        "write one CSV (t,H,P,Psp) per recording plus manifest.json.")
-    p.add_argument("--n", type=int, default=500, help="number of recordings (paper: 500)")
+    p.add_argument("--n", type=count, default=500, help="number of recordings (paper: 500)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--scenario", choices=list(_scenario_names()),
                    help="a scenario class (baroinv.baroreflex.data.synthetic) instead of the "
                    "paper's "
                    "generator: " + "; ".join(_scenario_names().values()))
-    p.add_argument("--duration", type=float, help="seconds (default 1000; scenarios 600)")
+    p.add_argument("--duration", type=bounded(MAX_SIMULATED_S, "s"),
+                   help="seconds (default 1000; scenarios 600; at most 24 h)")
     p.add_argument("--fs", type=float, help="output rate in Hz (default 10; scenarios 5)")
     p.add_argument("--noise-bpm", type=float,
                    help="white noise on H, bpm (default 0; scenarios: their own)")
@@ -182,7 +187,8 @@ def add_ingest(sub, shared) -> None:
                        "time, offset) and DIR/<name>.events.csv (protocol events).")
     p.add_argument("sources", nargs="+", metavar="SOURCE", help="files or folders")
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--fs", type=float, default=5.0, help="output rate in Hz (default 5)")
+    p.add_argument("--fs", type=bounded(MAX_GRID_HZ, "Hz"), default=5.0,
+                   help=f"output rate in Hz (default 5, at most {MAX_GRID_HZ:g})")
     p.add_argument("--columns", metavar="MAP", help="column mapping for beat/RR/HR tables, "
                    "e.g. t=time,rr=RR_ms (keys: beat, rr, rr_ms, rr_s, t, h)")
     p.add_argument("--empatica-source", choices=["hr", "ibi"], default="hr",
