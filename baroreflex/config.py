@@ -74,8 +74,12 @@ def load_toml(path) -> dict:
             return tomllib.load(fh)
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: not valid TOML ({err})") from None
+    except RecursionError:  # tomllib parses nested arrays and tables recursively
+        raise ConfigError(f"{path}: nested too deeply to be a config file") from None
     except UnicodeDecodeError:
         raise ConfigError(f"{path}: not a UTF-8 text file (TOML expected)") from None
+    except ValueError as err:  # e.g. an integer past Python's 4300-digit conversion limit
+        raise ConfigError(f"{path}: a value cannot be read ({err})") from None
     except OSError as err:
         raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
 

@@ -265,3 +265,18 @@ def test_a_config_object_of_another_method_is_refused_by_estimate():
     with pytest.raises(TypeError, match="config: method 'algebraic' needs its AlgebraicConfig, "
                                         "not a StaticConfig"):
         baroinv.estimate(rec, "algebraic", config=StaticConfig())
+
+
+@pytest.mark.parametrize("text, message", [
+    ("a = " + "[" * 5000 + "]" * 5000 + "\n", "nested too deeply"),
+    ("x = " + "{a = " * 3000 + "1" + "}" * 3000 + "\n", "nested too deeply"),
+    ("[params]\nH0_bpm = " + "9" * 5000 + "\n", "a value cannot be read"),
+    ("[params]\nH0_bpm = \xff\n", None)])
+def test_a_hostile_toml_file_is_one_config_error(tmp_path, text, message):
+    from baroinv.baroreflex.config import ConfigError, load_toml
+
+    path = tmp_path / "c.toml"
+    path.write_bytes(text.encode("latin-1") if message is None else text.encode())
+    with pytest.raises(ConfigError, match=message or "not a UTF-8 text file") as err:
+        load_toml(path)
+    assert "\n" not in str(err.value)
