@@ -10,7 +10,7 @@ the band's share of the solve time. ``--fit-seeds`` first fits the calibration f
 ``BandOptions.scale`` on those seeds (the scale that keeps every scenario's coverage
 furthest inside the target [0.85, 0.95], :func:`fit_scale`) and prints it; the table on
 ``--seeds`` (held out) then uses the config's scale, i.e. what ships. ``--cost``: OCP with
-bands / point solve on a 7501-sample recording (median of 3 warm runs), and one warm-started
+bands / point solve on a 3951-sample recording (median of 3 warm runs), and one warm-started
 re-solve / point solve (the unit cost of a parametric bootstrap). ``--real DIR``: ingested
 recordings with measured pressure, calibrated on their first 60 s (``--calibrate bp``),
 coverage of the measured MAP by the P band.
@@ -110,10 +110,12 @@ def table(rows) -> list[str]:
 
 
 def cost(config, repeats: int = 3) -> list[str]:
-    """With bands / point solve, and a warm re-solve / point solve, on 7501 samples."""
+    """With bands / point solve, and a warm re-solve / point solve, on 3951 samples."""
     from baroinv.inverse_ocp import transcription
 
-    rec = next(iter(scenario("slow", duration_s=1500.0).recordings(1, 900)))
+    # 790 s at 5 Hz: one NLP under the default window (4000 samples), so that the warm
+    # re-solve below finds it in the cache (a longer recording is solved in windows)
+    rec = next(iter(scenario("slow", duration_s=790.0).recordings(1, 900)))
     p = Parameters()
     point = override(config, level=0.0)
     estimate(rec, p, point)  # build the NLP once: both timings reuse it
@@ -126,12 +128,12 @@ def cost(config, repeats: int = 3) -> list[str]:
         t_own.append(e1.extra["band"]["seconds"])
     nlp = next(v for k, v in transcription._CACHE.items() if k[0] == rec.t.size)
     x_star = None
-    for _ in range(repeats):
+    sigma, dt = e0.extra["noise_bpm"], float(np.diff(rec.t)[0])
+    for _ in range(repeats):  # the estimate's own weights (its prior mean is ~0 on slow)
         start = time.perf_counter()
-        sol = nlp.solve(rec.H, np.ones(rec.t.size), e0.extra["noise_bpm"],
-                        e0.extra["lam"] / e0.extra["noise_bpm"], float(np.diff(rec.t)[0]),
-                        nlp.initial_guess(e0.H, e0.P, e0.Psp, float(np.diff(rec.t)[0]))
-                        if x_star is None else x_star)
+        sol = nlp.solve(rec.H, np.ones(rec.t.size), sigma, e0.extra["lam"] / sigma, dt,
+                        nlp.initial_guess(e0.H, e0.P, e0.Psp, dt) if x_star is None
+                        else x_star, lam_tv=e0.extra["lam_tv"] / sigma)
         x_star = sol["x"]
         t_resolve.append(time.perf_counter() - start)
     tp, tb, tr, to = (float(np.median(v)) for v in (t_point, t_band, t_resolve, t_own))
