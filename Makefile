@@ -23,7 +23,7 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m ruff check .
-	$(PY) -m pytest -q -n 2
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 # Runs the benchmark scripts (about 40 min on 2 cores) and writes docs/benchmarks.md.
 bench: $(STAMP)
