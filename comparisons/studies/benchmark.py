@@ -43,27 +43,31 @@ def recording_params(rec: Recording, params: Parameters, window_s: float) -> Par
     return calibrate(rec, params, Calibration(mode, window_s))[0]
 
 
-def run_method(method: str, rec: Recording, setup: dict):
+def run_method(method: str, rec: Recording, setup: dict, config=None):
     """The single call every method goes through: the pipeline that ``solve`` and
     ``baroinv.estimate`` use (segments, estimate, honest levels, bands), with the method's
-    config built from its TOML table, its declared files and the band level."""
-    params = setup["params_by_recording"].get(rec.name, setup["params"])
-    return estimate_recording(rec, method, params=params, config=method_config(method, setup))
+    config (default: :func:`method_config`)."""
+    return estimate_recording(rec, method, params=_params_for(rec, setup),
+                              config=config or method_config(method, setup))
 
 
 def method_config(method: str, setup: dict):
+    """The config from the method's TOML table, its declared files and the band level."""
     return build_config(method, setup.get("tables", {}).get(registry.get(method).section),
                         files=setup["files"], band=setup.get("band"))
 
 
+def _params_for(rec: Recording, setup: dict) -> Parameters:
+    return setup["params_by_recording"].get(rec.name, setup["params"])
+
+
 def _task(method, rec, setup, outdir) -> TaskResult:
     _, json_path = estimate_paths(outdir, rec.name)
-    params = setup["params_by_recording"].get(rec.name, setup["params"])
-    key = reuse_key(method, method_config(method, setup), params.to_dict(),
-                    recording_sha256(rec))
+    config = method_config(method, setup)  # built once: for the key and for the estimate
+    key = reuse_key(method, config, _params_for(rec, setup).to_dict(), recording_sha256(rec))
     if stored_key(json_path) == key:
         return TaskResult(f"{method}/{rec.name}", "skipped")
-    est = run_method(method, rec, setup)
+    est = run_method(method, rec, setup, config)
     if not est.ok:
         return TaskResult(f"{method}/{rec.name}", "failed", est.message)
     est.extra["result_key"] = key
@@ -159,7 +163,7 @@ def _scenario_study(recordings, methods, out, setup, jobs, progress) -> dict:
     for r in recordings:
         if "scenario" not in r.metadata or r.Psp is None:
             continue
-        params = setup["params_by_recording"].get(r.name, setup["params"])
+        params = _params_for(r, setup)
         for m in (m for m in methods if m in STUDY_METHODS):
             d = out / "estimates" / m
             est = read_estimate(d, r.name) if estimate_paths(d, r.name)[1].exists() else None
