@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict
 
 import numpy as np
-from baroinv.baroreflex.config import from_mapping, override
+from baroinv.baroreflex.config import from_mapping, has_setting, override
 from baroinv.baroreflex.data.recording import Recording
 from baroinv.baroreflex.estimators import registry as methods
 from baroinv.baroreflex.estimators.bands import add_parameter_uncertainty
@@ -35,8 +35,6 @@ def build_config(method: str, table: dict | None = None, *, files: dict | None =
     level, for methods with one), then ``overrides`` by field name (see
     :func:`baroinv.baroreflex.config.override`). Every command and the API build a method's
     config here."""
-    from baroinv.baroreflex.config import has_setting
-
     m = methods.get(method)
     cfg = from_mapping(m.config_class, dict(table or {}), f"[{m.section}] ")
     named = {field: (files or {})[option] for option, field in m.file_options
@@ -52,7 +50,6 @@ def reuse_key(method: str, config, params: dict, input_sha256: str,
     """The key under which a result of ``method`` with ``config`` may be reused
     (:mod:`baroinv.baroreflex.run.result_key`): every setting but verbosity, the parameters,
     the calibration and, by content, the files the method's config names and the cuff."""
-    from baroinv.baroreflex.config import has_setting
     from baroinv.baroreflex.run.result_key import result_key
 
     m = methods.get(method)
