@@ -83,10 +83,6 @@ def register_method(method: Method, *, replace: bool = False) -> Method:
     it (``replace=True`` overwrites a name). Returns ``method``."""
     from baroinv.baroreflex.estimators.registry import register
 
-    if not isinstance(method, Method):
-        raise TypeError(f"method: expected a baroinv.Method record, not "
-                        f"{type(method).__name__} (Method(name, 'module:estimate', "
-                        "'module:Config', section, summary))")
     return register(method, replace=replace)
 
 

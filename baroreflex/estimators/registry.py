@@ -77,6 +77,10 @@ _BUILT_IN: set[str] = set()
 
 def register(method: Method, *, replace: bool = False) -> Method:
     """Add ``method`` to the registry (``replace=True`` to overwrite a name)."""
+    if not isinstance(method, Method):
+        raise TypeError(f"method: expected a baroinv.Method record, not "
+                        f"{type(method).__name__} (Method(name, 'module:estimate', "
+                        "'module:Config', section, summary))")
     if method.name in _REGISTRY and not replace:
         raise ValueError(f"a method named {method.name!r} is already registered")
     _REGISTRY[method.name] = method
